@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-import numpy as np
 import torch
 
 from .semantics import fold, group_by_skeleton
@@ -207,7 +206,7 @@ def evaluate(
     rows, results = [], []
     for group in group_by_skeleton(formula, batch.shape[0], props):
         index = torch.as_tensor(group.rows, device=batch.device)
-        cols = torch.as_tensor(np.ascontiguousarray(group.columns), device=batch.device)
+        cols = torch.tensor(group.columns, device=batch.device)
         leaves = batch[index[:, None], :, cols].permute(1, 0, 2)  # (slots, G, T)
         if not hard:
             leaves = leaves * scale

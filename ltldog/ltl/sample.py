@@ -6,7 +6,7 @@ Ids as LTL2Action's `getLTLSampler` (src/ltl_samplers.py, copied into clear-nus/
   `new & previous`; no proposition repeats within a formula (2*b*d <= #props required).
 - `Eventually_a_b_c_d`: a conjunction of c..d sequence tasks `F(s1 & F(s2 & ...))` of a..b
   steps; a step is one proposition or, with probability 1/4, `p | q`; a step never reuses
-  the previous step's propositions.
+  the previous step's propositions (a step is single when fewer than two remain).
 - `Sequence_a_b`: `F(p1 & F(p2 & ...))` of a..b propositions, no immediate repeat.
 - `Default`: `!a U (b & (!c U d))` over distinct propositions (= `Until_2_2_1_1`).
 - `X_OR_Y`: `x | y` with x, y from the samplers X and Y.
@@ -109,7 +109,8 @@ class EventuallySampler(Sampler):
         steps, last = [], []
         for _ in range(length):
             population = [p for p in self.props if p not in last]
-            last = _pick(rng, population, 2 if rng.random() < self.p_or else 1)
+            pair = rng.random() < self.p_or and len(population) >= 2  # (LTL2Action would crash)
+            last = _pick(rng, population, 2 if pair else 1)
             steps.append(Prop(last[0]) if len(last) == 1 else Or(Prop(last[0]), Prop(last[1])))
         formula = Eventually(steps[-1])
         for step in reversed(steps[:-1]):

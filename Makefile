@@ -28,8 +28,16 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_ltl.py
 
-lab: $(STAMP)
-	$(VENV)/bin/jupyter lab
+# JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
+# settings override inside .venv, so nothing in your home directory changes.
+LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
+
+lab: $(STAMP) $(LAB_OVERRIDES)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR)
+
+$(LAB_OVERRIDES): $(STAMP)
+	mkdir -p $(dir $@)
+	echo '{"@jupyterlab/docmanager-extension:plugin": {"defaultViewers": {"python": "Jupytext Notebook"}}}' > $@
 
 table3:
 	@echo "make table3: not yet available (the Table III notebook is tracked in issue 6)" >&2

@@ -1,0 +1,1 @@
+"""Simulated worlds: Maze2d (gymnasium-robotics PointMaze) and, later, PushT."""

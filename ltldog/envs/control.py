@@ -1,0 +1,160 @@
+"""Low-level controllers for Maze2d and the rollout that executes a plan.
+
+- `WaypointController`: D4RL's data-collection expert (d4rl/pointmaze/waypoint_controller.py):
+  a shortest cell path to the goal (BFS on the grid, equal to D4RL's Q-iteration on a
+  deterministic grid), each intermediate waypoint jittered by 0.2*U(0,1) towards the cell's
+  upper-left as in D4RL's frame, action = clip(10 (wp - pos) - vel, -1, 1), next waypoint
+  within 0.1, done within 0.1 of the goal.
+- `C1`: Diffuser's tracker (clear-nus/ltldog maze2d/scripts/test_maze2d.py): at step t aim
+  at plan[t+1]: action = (wp_pos - pos) + (wp_vel - vel); past the plan's end hold the
+  last state with zero velocity.
+- `C2`: the paper's conservative controller (not in the authors' code): visit every
+  waypoint in order with a PD law, moving on only within `threshold`, then hold the goal.
+
+States are world-frame (x, y, vx, vy); plans are (H, 4) arrays of such states.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .maze2d import Maze
+
+
+def shortest_cell_path(maze: Maze, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]]:
+    """BFS over free cells with 4-neighbour moves; [start, ..., goal]."""
+    for name, cell in (("start", start), ("goal", goal)):
+        if maze.map[cell] != 0:
+            raise ValueError(f"{name} cell {cell} is a wall in {maze.name}")
+    parent = {goal: None}
+    queue = deque([goal])
+    while queue:
+        c = queue.popleft()
+        if c == start:
+            break
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            n = (c[0] + di, c[1] + dj)
+            if maze.map[n] == 0 and n not in parent:
+                parent[n] = c
+                queue.append(n)
+    path, c = [], start
+    while c is not None:
+        path.append(c)
+        c = parent[c]
+    return path
+
+
+def pd_action(target: np.ndarray, state: np.ndarray, p: float, d: float) -> np.ndarray:
+    """clip(p (target - pos) - d vel, -1, 1)."""
+    return np.clip(p * (target - state[:2]) - d * state[2:4], -1.0, 1.0)
+
+
+@dataclass
+class WaypointController:
+    """D4RL's expert: follow a jittered shortest cell path to `goal_xy`."""
+
+    maze: Maze
+    rng: np.random.Generator
+    p_gain: float = 10.0
+    d_gain: float = 1.0
+    threshold: float = 0.1
+    jitter: float = 0.2
+    _waypoints: list[np.ndarray] = field(default_factory=list, repr=False)
+    _goal: np.ndarray | None = field(default=None, repr=False)
+
+    def set_goal(self, goal_xy: np.ndarray, pos: np.ndarray) -> None:
+        cells = shortest_cell_path(self.maze, tuple(self.maze.xy_to_cell(pos)),
+                                   tuple(self.maze.xy_to_cell(goal_xy)))
+        # D4RL subtracts 0.2*U(0,1) from (row, col): towards -x and +y in world xy.
+        jitter = self.jitter * self.rng.random((len(cells), 2)) * np.array([-1.0, 1.0])
+        self._waypoints = [self.maze.cell_to_xy(*c) + jitter[k] for k, c in enumerate(cells[1:-1])]
+        self._goal = np.asarray(goal_xy, dtype=float)
+        self._waypoints.append(self._goal)
+
+    def done(self, state: np.ndarray) -> bool:
+        return self._goal is not None and np.linalg.norm(state[:2] - self._goal) <= self.threshold
+
+    def action(self, state: np.ndarray) -> np.ndarray:
+        while len(self._waypoints) > 1 and np.linalg.norm(state[:2] - self._waypoints[0]) <= self.threshold:
+            self._waypoints.pop(0)
+        return pd_action(self._waypoints[0], state, self.p_gain, self.d_gain)
+
+
+class C1:
+    """Diffuser's open-loop tracker of a plan (H, 4)."""
+
+    def __init__(self, plan: np.ndarray) -> None:
+        self.plan = np.asarray(plan, dtype=float)
+        self.t = 0
+
+    def action(self, state: np.ndarray) -> np.ndarray:
+        t = self.t + 1
+        wp = self.plan[t] if t < len(self.plan) else np.r_[self.plan[-1, :2], 0.0, 0.0]
+        self.t += 1
+        return (wp[:2] - state[:2]) + (wp[2:4] - state[2:4])
+
+
+class C2:
+    """Visit every waypoint of a plan (H, 4) in order with a PD law, then hold the last one."""
+
+    def __init__(self, plan: np.ndarray, threshold: float = 0.1, p_gain: float = 10.0,
+                 d_gain: float = 1.0) -> None:
+        self.plan = np.asarray(plan, dtype=float)
+        self.threshold, self.p_gain, self.d_gain = threshold, p_gain, d_gain
+        self.k = 1 if len(self.plan) > 1 else 0
+
+    def action(self, state: np.ndarray) -> np.ndarray:
+        while self.k < len(self.plan) - 1 and (
+                np.linalg.norm(state[:2] - self.plan[self.k, :2]) <= self.threshold):
+            self.k += 1
+        return pd_action(self.plan[self.k, :2], state, self.p_gain, self.d_gain)
+
+
+CONTROLLERS = {"C1": C1, "C2": C2}
+D4RL_REF_SCORES = {"umaze": (23.85, 161.86), "medium": (13.13, 277.39), "large": (6.7, 273.99)}
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """An executed episode. states (T+1, 4), actions (T, 2), rewards (T,), labels (T+1, P)."""
+
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    labels: np.ndarray
+    total_reward: float
+    score: float  # D4RL normalised score x 100
+
+
+def normalized_score(maze: Maze, total_reward: float) -> float:
+    """D4RL's normalised score (x 100) from the registered reference returns."""
+    lo, hi = D4RL_REF_SCORES[maze.name]
+    return 100.0 * (total_reward - lo) / (hi - lo)
+
+
+def rollout(maze: Maze, plan: np.ndarray, controller: str = "C1", seed: int = 0,
+            steps: int | None = None, **controller_kwargs) -> Rollout:
+    """Execute `plan` (H, 4) from its first state with controller "C1" or "C2"."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; choose one of {sorted(CONTROLLERS)}")
+    plan = np.asarray(plan, dtype=float)
+    if plan.ndim != 2 or plan.shape[1] != 4:
+        raise ValueError(f"plan must be (H, 4) world states (x, y, vx, vy), got {plan.shape}")
+    ctrl = CONTROLLERS[controller](plan, **controller_kwargs)
+    env = maze.env()
+    env.reset(seed=seed)
+    obs = env.set_state(plan[0])
+    states, actions, rewards = [obs["observation"].copy()], [], []
+    for _ in range(steps or maze.max_episode_steps):
+        a = ctrl.action(states[-1])
+        obs, r, _, _, _ = env.step(a)
+        states.append(obs["observation"].copy())
+        actions.append(np.clip(a, -1, 1))
+        rewards.append(r)
+    env.close()
+    states_arr = np.asarray(states)
+    total = float(np.sum(rewards))
+    return Rollout(states_arr, np.asarray(actions), np.asarray(rewards),
+                   maze.label(states_arr[:, :2]).numpy(), total, normalized_score(maze, total))

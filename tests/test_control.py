@@ -1,0 +1,91 @@
+"""The data expert and the plan-tracking controllers, in real MuJoCo."""
+import numpy as np
+import pytest
+
+from ltldog.envs import maze2d
+from ltldog.envs.control import WaypointController, rollout, shortest_cell_path
+
+
+def drive(maze, n_steps, seed):
+    """Run the data expert on random goals: states (n+1, 4) and the number of goals reached."""
+    rng = np.random.default_rng(seed)
+    env = maze.env(seed=seed)
+    obs, _ = env.reset(seed=seed)
+    state = obs["observation"]
+    expert = WaypointController(maze, rng)
+    cells = maze.free_cells
+    expert.set_goal(maze.cell_to_xy(*cells[rng.integers(len(cells))]), state[:2])
+    states, reached, since = [state], [], 0
+    for _ in range(n_steps):
+        obs, *_ = env.step(expert.action(state))
+        state, since = obs["observation"], since + 1
+        states.append(state)
+        if expert.done(state) or since >= maze.max_episode_steps:
+            reached.append(expert.done(state))
+            since = 0
+            expert.set_goal(maze.cell_to_xy(*cells[rng.integers(len(cells))]), state[:2])
+    env.close()
+    return np.array(states), reached
+
+
+@pytest.mark.parametrize("name", maze2d.NAMES)
+def test_expert_reaches_its_goals_without_touching_walls(name):
+    maze = maze2d.make(name)
+    states, reached = drive(maze, 6000, seed=1)
+    assert len(reached) >= 15 and np.mean(reached) >= 0.99
+    assert maze.is_free(states[:, :2], clearance=maze2d.BALL_RADIUS - 1e-3).all()
+    assert np.abs(np.diff(states[:, :2], axis=0)).max() < 0.5
+
+
+def test_shortest_cell_path():
+    large = maze2d.make("large")
+    path = shortest_cell_path(large, (1, 1), large.goal_cell)
+    assert path[0] == (1, 1) and path[-1] == large.goal_cell
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(path, path[1:]))
+    assert all(large.map[c] == 0 for c in path)
+    with pytest.raises(ValueError, match="wall"):
+        shortest_cell_path(large, (0, 0), large.goal_cell)
+
+
+@pytest.fixture(scope="module")
+def segments():
+    maze = maze2d.make("medium")
+    states, _ = drive(maze, 3000, seed=4)
+    return maze, [states[s : s + 300] for s in (200, 900, 1700)]
+
+
+def test_c1_tracks_a_dataset_segment(segments):
+    """Tolerance: C1 stays within 0.3 of the time-aligned waypoint, also while holding the end."""
+    maze, plans = segments
+    for plan in plans:
+        ro = rollout(maze, plan, "C1", steps=len(plan) + 50)
+        err = np.linalg.norm(ro.states[: len(plan), :2] - plan[:, :2], axis=1)
+        assert err.max() < 0.3
+        assert np.linalg.norm(ro.states[-50:, :2] - plan[-1, :2], axis=1).max() < 0.3
+        assert ro.labels.shape == (len(plan) + 51, 6) and ro.rewards.shape == (len(plan) + 50,)
+
+
+def test_c2_visits_every_waypoint_in_order(segments):
+    """Tolerance: every executed position within 0.2 of the plan's path; ends within 0.1."""
+    maze, plans = segments
+    for plan in plans:
+        ro = rollout(maze, plan, "C2", steps=3 * len(plan))
+        d = np.linalg.norm(ro.states[:, None, :2] - plan[None, :, :2], axis=-1).min(1)
+        assert d.max() < 0.2
+        assert np.linalg.norm(ro.states[-1, :2] - plan[-1, :2]) < 0.1
+
+
+def test_rollout_reward_and_score_at_the_goal():
+    maze = maze2d.make("umaze")
+    plan = np.tile(np.r_[maze.goal_xy, 0.0, 0.0], (10, 1))
+    ro = rollout(maze, plan, "C1")
+    assert ro.total_reward == maze.max_episode_steps
+    assert ro.score == pytest.approx(100 * (300 - 23.85) / (161.86 - 23.85))
+
+
+def test_rollout_rejects_bad_input():
+    maze = maze2d.make("umaze")
+    with pytest.raises(ValueError, match="unknown controller"):
+        rollout(maze, np.zeros((5, 4)), "C3")
+    with pytest.raises(ValueError, match=r"\(H, 4\)"):
+        rollout(maze, np.zeros((5, 2)))

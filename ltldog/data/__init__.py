@@ -1,0 +1,1 @@
+"""Datasets: generation, storage (Minari), windows and normalisers."""

@@ -1,0 +1,57 @@
+import numpy as np
+import pytest
+
+from ltldog.data.maze2d import generate
+from ltldog.data.windows import LimitsNormalizer, WindowDataset, goal_region_paths
+from ltldog.envs import maze2d
+
+
+@pytest.fixture(scope="module")
+def data():
+    maze = maze2d.make("umaze")
+    return maze, generate(maze, 6000, seed=2, progress=False)
+
+
+def test_normalizer_round_trip_and_range():
+    x = np.random.default_rng(0).normal(size=(500, 6)) * [1, 2, 3, 4, 5, 6]
+    norm = LimitsNormalizer.fit(x)
+    y = norm.normalize(x)
+    assert y.min() == pytest.approx(-1) and y.max() == pytest.approx(1)
+    np.testing.assert_allclose(norm.unnormalize(y), x)
+    again = LimitsNormalizer.from_state_dict(norm.state_dict())
+    np.testing.assert_allclose(again.normalize(x), y)
+    assert norm.unnormalize(np.full(6, 5.0)) == pytest.approx(norm.high)  # clipped first
+
+
+def test_paths_end_where_the_agent_leaves_the_goal_region(data):
+    maze, stream = data
+    paths = goal_region_paths(stream, maze)
+    assert sum(p.stop - p.start for p in paths) == len(stream) and len(paths) > 3
+    d = np.linalg.norm(stream.observations[:, :2] - maze.goal_xy, axis=1)
+    for p in paths[:-1]:
+        assert d[p.stop - 1] <= 0.5 < d[p.stop]
+
+
+@pytest.mark.parametrize("stride", [1, 3])
+def test_windows_stay_inside_one_path(data, stride):
+    maze, stream = data
+    ds = WindowDataset(stream, maze, horizon=32, stride=stride)
+    item = ds[len(ds) // 2]
+    assert item["trajectory"].shape == (32, 6)
+    assert np.abs(item["trajectory"]).max() <= 1.0 + 1e-6
+    np.testing.assert_array_equal(item["cond"][0], item["trajectory"][0, 2:])
+    np.testing.assert_array_equal(item["cond"][31], item["trajectory"][-1, 2:])
+    span = 31 * stride + 1
+    bounds = [(p.start, p.stop) for p in goal_region_paths(stream, maze)]
+    for s in ds.starts[:: max(1, len(ds) // 50)]:
+        assert any(a <= s and s + span <= b for a, b in bounds)
+    # consecutive window steps are `stride` stream steps apart
+    raw = ds.normalizer.unnormalize(item["trajectory"])
+    s = ds.starts[len(ds) // 2]
+    np.testing.assert_allclose(raw[1, 2:], stream.observations[s + stride], atol=1e-5)
+
+
+def test_too_short_stream_is_a_clear_error(data):
+    maze, stream = data
+    with pytest.raises(ValueError, match="generate a longer stream"):
+        WindowDataset(stream, maze, horizon=100_000)

@@ -5,13 +5,19 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help venv test bench lab table3 clean-venv
+PROFILE ?= laptop
+PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
+
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world notebooks-smoke clean-venv
+.DELETE_ON_ERROR:
 
 help:
 	@echo "make test    set up .venv (first time) and run the test suite"
 	@echo "make table3  reproduce Table III (Maze2d, LTL formulas)"
 	@echo "make bench   time the LTLf evaluator and checker (benchmarks/bench_ltl.py)"
+	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
+	@echo "make fig-maze2d-world  the mazes, regions and data figure (PROFILE=laptop|smoke|paper)"
 
 venv: $(STAMP)
 
@@ -28,6 +34,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_ltl.py
 
+bench-data: $(STAMP)
+	$(PY) benchmarks/bench_data.py
+
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.
 LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
@@ -38,6 +47,19 @@ lab: $(STAMP) $(LAB_OVERRIDES)
 $(LAB_OVERRIDES): $(STAMP)
 	mkdir -p $(dir $@)
 	echo '{"@jupyterlab/docmanager-extension:plugin": {"defaultViewers": {"python": "Jupytext Notebook"}}}' > $@
+
+# Notebooks: jupytext turns notebooks/X.py into build/X.ipynb, papermill runs it with the
+# profile and writes results/executed/X_<profile>.ipynb (renamed into place when complete).
+build/%.ipynb: notebooks/%.py $(STAMP)
+	@mkdir -p build
+	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel python3 -o $@ $<
+
+results/executed/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
+	@mkdir -p results/executed
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE)
+	mv $@.part.ipynb $@
+
+fig-maze2d-world: results/executed/fig_maze2d_world_$(PROFILE).ipynb
 
 table3:
 	@echo "make table3: not yet available (the Table III notebook is tracked in issue 6)" >&2

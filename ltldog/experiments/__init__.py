@@ -1,0 +1,1 @@
+"""Profiles, the artifact cache and (later) evaluation runners and aggregation."""

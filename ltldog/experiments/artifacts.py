@@ -1,0 +1,113 @@
+"""The artifact cache: datasets and checkpoints on disk, keyed by the config that made them.
+
+An artifact lives under `ltldog.paths.artifacts()` at a path that carries a short hash of
+its config, and stores the config itself; `ensure_*` returns a cached artifact or builds
+it (with a progress bar), writing atomically (a temporary sibling, then a rename), so an
+interrupted build leaves nothing half-written. A stored config that differs from the one
+asked for is refused with the keys that differ.
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import shutil
+import uuid
+from pathlib import Path
+from typing import Any, Iterator
+
+from .. import __version__
+from ..paths import artifacts
+from .profiles import Profile
+
+MINARI_NAMESPACE = "ltldog"
+
+
+class ArtifactMismatch(RuntimeError):
+    """A cached artifact was made by a different config than the one asked for."""
+
+
+def config_hash(config: dict) -> str:
+    """12 hex digits of the SHA-256 of the config's canonical JSON."""
+    text = json.dumps(config, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def config_diff(stored: dict, wanted: dict) -> list[str]:
+    """Human-readable differences `key: stored -> wanted`."""
+    keys = sorted(set(stored) | set(wanted))
+    return [f"{k}: {stored.get(k, '<missing>')!r} -> {wanted.get(k, '<missing>')!r}"
+            for k in keys if stored.get(k) != wanted.get(k)]
+
+
+def check_config(stored: dict, wanted: dict, where: Path) -> None:
+    diff = config_diff(stored, wanted)
+    if diff:
+        raise ArtifactMismatch(
+            f"artifact {where} was made by a different config ({'; '.join(diff)}); "
+            "delete it or point LTLDOG_ARTIFACTS elsewhere to rebuild")
+
+
+@contextlib.contextmanager
+def atomic_file(final: Path) -> Iterator[Path]:
+    """Yield a temporary sibling of file `final`; on success rename it onto `final`."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.with_name(f".{final.name}.tmp-{uuid.uuid4().hex[:8]}")
+    try:
+        yield tmp
+        os.replace(tmp, final)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def minari_root(root: Path) -> Iterator[None]:
+    """Point Minari at `root` for the duration of the block (Minari reads the environment)."""
+    before = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = before
+
+
+def dataset_config(profile: Profile, maze: str, seed: int) -> dict[str, Any]:
+    return {"kind": "maze2d-stream", "maze": maze, "n_steps": profile.steps_for(maze),
+            "noise": profile.data_noise, "seed": seed, "recipe": "d4rl-waypoint-v1"}
+
+
+def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
+    """The Maze2d stream for (profile, maze, seed), generated and stored with Minari if missing.
+
+    Stored as Minari dataset `ltldog/maze2d-<maze>-<hash>-v0` under `<artifacts>/minari`, its
+    config beside it in `config.json`.
+    """
+    from ..data.maze2d import generate, load_stream, save_minari
+    from ..envs import maze2d
+
+    config = dataset_config(profile, maze, seed)
+    root = artifacts() / "minari"
+    name = f"maze2d-{maze}-{config_hash(config)}-v0"
+    folder = root / MINARI_NAMESPACE / name
+    if folder.exists():
+        check_config(json.loads((folder / "config.json").read_text())["config"], config, folder)
+        with minari_root(root):
+            return load_stream(f"{MINARI_NAMESPACE}/{name}")
+    world = maze2d.make(maze)
+    stream = generate(world, config["n_steps"], seed, noise=config["noise"], progress=progress)
+    staging = root / f".staging-{uuid.uuid4().hex[:8]}"
+    try:
+        with minari_root(staging):
+            save_minari(stream, world, f"{MINARI_NAMESPACE}/{name}", seed=seed)
+        built = staging / MINARI_NAMESPACE / name
+        (built / "config.json").write_text(
+            json.dumps({"config": config, "ltldog": __version__}, indent=1))
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(built, folder)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return stream

@@ -1,0 +1,56 @@
+import json
+
+import numpy as np
+import pytest
+
+from ltldog.experiments import artifacts
+from ltldog.experiments.profiles import PROFILES, get_profile
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    return tmp_path
+
+
+def test_get_profile_lists_known_names():
+    assert get_profile("laptop").name == "laptop"
+    with pytest.raises(ValueError, match=r"known profiles: \['laptop', 'paper', 'smoke'\]"):
+        get_profile("huge")
+    assert PROFILES["paper"].steps_for("large") == 4_000_000
+
+
+def test_ensure_dataset_builds_once_then_reuses(store):
+    profile = get_profile("smoke")
+    first = artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
+    folders = list((store / "minari" / "ltldog").iterdir())
+    assert len(folders) == 1 and (folders[0] / "config.json").exists()
+    assert not [p for p in (store / "minari").iterdir() if p.name.startswith(".staging")]
+    again = artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
+    np.testing.assert_allclose(again.observations, first.observations)
+    other = artifacts.ensure_dataset(profile, "umaze", seed=1, progress=False)
+    assert len(list((store / "minari" / "ltldog").iterdir())) == 2
+    assert not np.allclose(other.observations[:100], first.observations[:100])
+
+
+def test_a_mismatched_artifact_is_refused(store):
+    profile = get_profile("smoke")
+    artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
+    (folder,) = (store / "minari" / "ltldog").iterdir()
+    meta = json.loads((folder / "config.json").read_text())
+    meta["config"]["noise"] = 0.5
+    (folder / "config.json").write_text(json.dumps(meta))
+    with pytest.raises(artifacts.ArtifactMismatch, match=r"noise: 0.5 -> 0.0"):
+        artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
+
+
+def test_atomic_file_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "x.bin"
+    with pytest.raises(RuntimeError):
+        with artifacts.atomic_file(target) as tmp:
+            tmp.write_bytes(b"half")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    with artifacts.atomic_file(target) as tmp:
+        tmp.write_bytes(b"whole")
+    assert target.read_bytes() == b"whole" and list(tmp_path.iterdir()) == [target]

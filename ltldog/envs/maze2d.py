@@ -127,6 +127,13 @@ class Maze:
         v = np.asarray(v, dtype=float)
         return np.stack([-v[..., 1], v[..., 0]], -1)
 
+    def d4rl_start(self, rng: np.random.Generator) -> np.ndarray:
+        """A start state (x, y, vx, vy) drawn as D4RL's `reset_model`: a uniform free cell,
+        U(-0.1, 0.1) position jitter and N(0, 0.1^2) velocity."""
+        i, j = self.free_cells[rng.integers(len(self.free_cells))]
+        xy = self.cell_to_xy(i, j) + rng.uniform(-0.1, 0.1, 2)
+        return np.r_[xy, 0.1 * rng.standard_normal(2)]
+
     def is_free(self, xy: np.ndarray, clearance: float = 0.0) -> np.ndarray:
         """(..., 2) -> (...) bool: the square of half-side `clearance` around xy touches no wall."""
         xy = np.asarray(xy, dtype=float)

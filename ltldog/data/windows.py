@@ -79,6 +79,11 @@ class WindowDataset:
     def __len__(self) -> int:
         return len(self.starts)
 
+    def batch(self, index: np.ndarray) -> np.ndarray:
+        """Windows `index` (B,) at once: (B, horizon, 6) float32, normalised."""
+        steps = self.starts[np.asarray(index)][:, None] + self.stride * np.arange(self.horizon)
+        return self.normalizer.normalize(self.data[steps]).astype(np.float32)
+
     def __getitem__(self, k: int) -> dict:
         s = self.starts[k]
         window = self.normalizer.normalize(self.data[s : s + (self.horizon - 1) * self.stride + 1 : self.stride])

@@ -22,6 +22,27 @@ class Profile:
     dataset_steps: dict[str, int] = field(
         default_factory=lambda: {"umaze": 1_000_000, "medium": 2_000_000, "large": 4_000_000})
     data_noise: float = 0.0
+    # Planner (Diffuser): raw horizon per maze, temporal stride (knots = horizon / stride),
+    # the temporal U-Net, the DDPM and its training (reference/official-code.md §2).
+    horizon: dict[str, int] = field(
+        default_factory=lambda: {"umaze": 256, "medium": 384, "large": 512})
+    stride: int = 1
+    dim: int = 32
+    dim_mults: tuple[int, ...] = (1, 4, 8)
+    n_diffusion_steps: int = 256
+    sampling_steps: int | None = None  # None: every diffusion step (the authors)
+    train_steps: dict[str, int] = field(
+        default_factory=lambda: {"umaze": 125_000, "medium": 125_000, "large": 125_000})
+    batch_size: int = 512
+    grad_accum: int = 2
+    lr: float = 2e-4
+    ema_start: int = 2000
+    checkpoint_every: int = 1000
+    bf16: bool = False
+
+    def knots(self, maze: str) -> int:
+        """Planned steps H / stride."""
+        return self.horizon[maze] // self.stride
 
     def steps_for(self, maze: str) -> int:
         if maze not in self.dataset_steps:
@@ -33,10 +54,19 @@ class Profile:
 
 
 PROFILES = {
-    "smoke": Profile("smoke", dataset_steps={"umaze": 20_000, "medium": 20_000, "large": 20_000}),
-    # generating all three paper-size streams takes about 6.5 minutes on one core
+    "smoke": Profile(
+        "smoke", dataset_steps={"umaze": 20_000, "medium": 20_000, "large": 20_000},
+        horizon={"umaze": 64, "medium": 64, "large": 64}, stride=4, dim=8, dim_mults=(1, 2),
+        n_diffusion_steps=8, train_steps={"umaze": 20, "medium": 20, "large": 20},
+        batch_size=8, grad_accum=1, ema_start=0, checkpoint_every=10),
+    # Data: all three paper-size streams take about 6.5 minutes on one core
     # (benchmarks/README.md), a small part of the 2-hour budget, so laptop keeps them.
-    "laptop": Profile("laptop"),
+    # Planner: the paper's horizons at stride 4, a smaller U-Net, 64 diffusion steps,
+    # bf16 autocast; training steps sized to the budget (see README).
+    "laptop": Profile(
+        "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=64,
+        train_steps={"umaze": 6000, "medium": 6000, "large": 6000}, batch_size=64,
+        grad_accum=1, ema_start=500, checkpoint_every=500, bf16=True),
     "paper": Profile("paper"),
 }
 

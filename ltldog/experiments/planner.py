@@ -1,0 +1,73 @@
+"""The Diffuser planner of a profile: building it, training it through the cache, loading it."""
+from __future__ import annotations
+
+import json
+
+import torch
+
+from .. import __version__
+from ..data.windows import LimitsNormalizer, WindowDataset
+from ..envs import maze2d
+from ..models.diffusion import GaussianDiffusion
+from ..models.temporal import TemporalUnet
+from ..paths import artifacts
+from .artifacts import ArtifactMismatch, atomic_file, check_config, config_hash, dataset_config, ensure_dataset
+from .profiles import Profile
+from .train import TrainConfig, train
+
+OBS_DIM, ACTION_DIM = 4, 2
+
+
+def model_config(profile: Profile, maze: str, seed: int) -> dict:
+    return {"kind": "diffuser", "data": dataset_config(profile, maze, seed), "maze": maze,
+            "knots": profile.knots(maze), "stride": profile.stride, "dim": profile.dim,
+            "dim_mults": list(profile.dim_mults), "n_diffusion_steps": profile.n_diffusion_steps,
+            "predict_epsilon": False, "seed": seed}
+
+
+def train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
+    return TrainConfig(steps=profile.train_steps[maze], batch_size=profile.batch_size,
+                       lr=profile.lr, grad_accum=profile.grad_accum, ema_start=profile.ema_start,
+                       checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
+
+
+def build_diffusion(config: dict) -> GaussianDiffusion:
+    net = TemporalUnet(transition_dim=OBS_DIM + ACTION_DIM, dim=config["dim"],
+                       dim_mults=tuple(config["dim_mults"]))
+    return GaussianDiffusion(net, horizon=config["knots"], observation_dim=OBS_DIM,
+                             action_dim=ACTION_DIM, n_timesteps=config["n_diffusion_steps"])
+
+
+def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
+    """(EMA diffusion in eval mode, normaliser) for the profile's maze, trained if missing.
+
+    Training resumes from `<dir>/train.pt` if an earlier run was interrupted; the final
+    model is `<dir>/model.pt` (config, EMA weights, normaliser).
+    """
+    config = {**model_config(profile, maze, seed), "train": vars(train_config(profile, maze, seed))}
+    folder = artifacts() / "models" / f"diffuser-{maze}-{config_hash(config)}"
+    final = folder / "model.pt"
+    if not final.exists():
+        stream = ensure_dataset(profile, maze, seed, progress=progress)
+        dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
+        diffusion = build_diffusion(config)
+        state = train(diffusion, dataset, train_config(profile, maze, seed), folder / "train.pt",
+                      meta={"model": config}, progress=progress)
+        with atomic_file(final) as tmp:
+            torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
+                        "normalizer": dataset.normalizer.state_dict(), "version": __version__,
+                        "steps_per_second": state["steps_per_second"]}, tmp)
+    return load_model(final, config)
+
+
+def load_model(path, config: dict | None = None):
+    """Load `model.pt`; refuse it if `config` is given and differs from the stored one."""
+    state = torch.load(path, weights_only=True)
+    if config is not None:
+        check_config(json.loads(json.dumps(state["config"])), json.loads(json.dumps(config)), path)
+    diffusion = build_diffusion(state["config"])
+    diffusion.load_state_dict(state["ema"])
+    return diffusion.eval(), LimitsNormalizer.from_state_dict(state["normalizer"])
+
+
+__all__ = ["ArtifactMismatch", "build_diffusion", "ensure_model", "load_model", "model_config"]

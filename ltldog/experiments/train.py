@@ -1,0 +1,122 @@
+"""Training: one plain loop (nanoGPT-style) for every network, with EMA and resumable checkpoints.
+
+`train(diffusion, dataset, config, checkpoint)`: Adam at `lr(step)`, gradient accumulation,
+an EMA copy (updated every `ema_every` steps from `ema_start`, a plain copy before, as
+Diffuser does), optional bf16 autocast on the CPU, and an atomic checkpoint every
+`checkpoint_every` steps; a run that finds its checkpoint resumes from it. One forward and
+backward pass on one batch runs before the loop, so a broken setup fails at once.
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .. import __version__
+from ..models.diffusion import GaussianDiffusion
+from .artifacts import ArtifactMismatch, atomic_file, config_diff
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int
+    batch_size: int
+    lr: float = 2e-4
+    warmup: int = 0
+    grad_accum: int = 1
+    ema_decay: float = 0.995
+    ema_every: int = 10
+    ema_start: int = 2000
+    checkpoint_every: int = 500
+    bf16: bool = False
+    seed: int = 0
+
+
+def lr_at(step: int, config: TrainConfig) -> float:
+    """Constant learning rate after a linear warm-up (the authors use no warm-up)."""
+    if config.warmup and step < config.warmup:
+        return config.lr * (step + 1) / config.warmup
+    return config.lr
+
+
+def _batch(dataset, rng: np.random.Generator, size: int, action_dim: int):
+    x0 = torch.from_numpy(dataset.batch(rng.integers(len(dataset), size=size)))
+    return x0, {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}
+
+
+def _loss(diffusion, x0, cond, gen, bf16: bool) -> torch.Tensor:
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        return diffusion.loss(x0, cond, generator=gen)
+
+
+def train(diffusion: GaussianDiffusion, dataset, config: TrainConfig, checkpoint: Path, *,
+          meta: dict | None = None, progress: bool = True) -> dict:
+    """Train in place; returns the final checkpoint dict (weights of model and EMA)."""
+    meta = {"train": asdict(config), **(meta or {})}
+    ema = copy.deepcopy(diffusion).requires_grad_(False)
+    opt = torch.optim.Adam(diffusion.parameters(), lr=config.lr)
+    rng = np.random.default_rng(config.seed)
+    gen = torch.Generator().manual_seed(config.seed)
+    torch.manual_seed(config.seed)
+    step, losses = 0, []
+    if checkpoint.exists():
+        state = torch.load(checkpoint, weights_only=True)
+        diff = config_diff(state["meta"], meta)
+        if diff:
+            raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
+        diffusion.load_state_dict(state["model"])
+        ema.load_state_dict(state["ema"])
+        opt.load_state_dict(state["optimizer"])
+        step, losses = state["step"], list(state["losses"])
+        rng.bit_generator.state = state["numpy_rng"]
+        gen.set_state(state["torch_rng"])
+    else:  # fail fast: one forward and backward pass before the long loop
+        x0, cond = _batch(dataset, np.random.default_rng(0), 2, diffusion.action_dim)
+        _loss(diffusion, x0, cond, None, config.bf16).backward()
+        diffusion.zero_grad(set_to_none=True)
+
+    def state_dict() -> dict:
+        return {"model": diffusion.state_dict(), "ema": ema.state_dict(),
+                "optimizer": opt.state_dict(), "step": step, "losses": losses, "meta": meta,
+                "numpy_rng": rng.bit_generator.state, "torch_rng": gen.get_state(),
+                "version": __version__}
+
+    bar = tqdm(total=config.steps, initial=step, desc="training", disable=not progress)
+    start, first_step = time.perf_counter(), step
+    while step < config.steps:
+        for group in opt.param_groups:
+            group["lr"] = lr_at(step, config)
+        total = 0.0
+        for _ in range(config.grad_accum):
+            x0, cond = _batch(dataset, rng, config.batch_size, diffusion.action_dim)
+            loss = _loss(diffusion, x0, cond, gen, config.bf16) / config.grad_accum
+            loss.backward()
+            total += loss.item()
+        opt.step()
+        opt.zero_grad(set_to_none=True)
+        step += 1
+        losses.append(total)
+        if step % config.ema_every == 0:
+            _update_ema(ema, diffusion, 0.0 if step < config.ema_start else config.ema_decay)
+        bar.update(1)
+        bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}")
+        if step % config.checkpoint_every == 0 or step == config.steps:
+            with atomic_file(checkpoint) as tmp:
+                torch.save(state_dict(), tmp)
+    bar.close()
+    state = state_dict()
+    state["steps_per_second"] = (step - first_step) / max(time.perf_counter() - start, 1e-9)
+    return state
+
+
+@torch.no_grad()
+def _update_ema(ema: torch.nn.Module, model: torch.nn.Module, decay: float) -> None:
+    for e, p in zip(ema.parameters(), model.parameters()):
+        e.mul_(decay).add_(p.detach(), alpha=1 - decay)
+    for e, b in zip(ema.buffers(), model.buffers()):
+        e.copy_(b)

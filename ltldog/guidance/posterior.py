@@ -1,0 +1,75 @@
+"""LTLDoG-S: posterior-sampling guidance by a differentiable formula value (paper Alg. 1).
+
+At each reverse step t -> s: predict x0 from x_t, score it with `value_fn` (labelling plus
+`ltldog.ltl.evaluate`), and add `scale` times the gradient with respect to x_t (through the
+denoiser) to x_s, up to `n_guide_steps` times, re-applying the conditioning and stopping
+for an element as soon as its value is positive; no guidance below `t_stopgrad`.
+Defaults are the authors' (clear-nus/ltldog maze2d/config/maze2d.py: 10 steps, scale 10,
+t_stopgrad 2; reference/official-code.md §5).
+
+Named options:
+- `check_step="s"` (default) judges the value of x_s with the denoiser at x_s's own noise
+  level s; `"t"` is the authors' code, which reuses step t for x_{t-1}.
+- `recompute=True` (this project's variant): recompute the gradient before every repeat,
+  as the gradient of the value of x0(x_s) with respect to x_s, instead of re-adding the
+  first gradient.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+
+from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
+
+ValueFn = Callable[[torch.Tensor], torch.Tensor]  # x0 (B, H, transition) -> (B,)
+
+
+@dataclass
+class PosteriorGuide:
+    value_fn: ValueFn
+    scale: float = 10.0
+    n_guide_steps: int = 10
+    t_stopgrad: int = 2
+    check_step: str = "s"
+    recompute: bool = False
+
+    def __post_init__(self) -> None:
+        if self.check_step not in ("s", "t"):
+            raise ValueError(f"check_step must be 's' or 't', got {self.check_step!r}")
+
+    def _x0(self, diffusion: GaussianDiffusion, x: torch.Tensor, step: int, cond: Cond) -> torch.Tensor:
+        if step < 0:
+            return x
+        t = torch.full((x.shape[0],), step, device=x.device, dtype=torch.long)
+        return apply_conditioning(diffusion.predict_x0(x, t), cond, diffusion.action_dim)
+
+    def _grad(self, diffusion, x: torch.Tensor, step: int, cond: Cond) -> torch.Tensor:
+        with torch.enable_grad():
+            x = x.detach().requires_grad_(True)
+            value = self.value_fn(self._x0(diffusion, x, step, cond))
+            (grad,) = torch.autograd.grad(value.sum(), x)
+        return grad
+
+    def _unsatisfied(self, diffusion, x_s: torch.Tensor, t: int, s: int, cond: Cond) -> torch.Tensor:
+        with torch.no_grad():
+            return self.value_fn(self._x0(diffusion, x_s, t if self.check_step == "t" else s, cond)) <= 0
+
+    def __call__(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
+                 t: int, s: int, cond: Cond) -> torch.Tensor:
+        if t < self.t_stopgrad:
+            return x_s
+        active = self._unsatisfied(diffusion, x_s, t, s, cond)
+        if not active.any():
+            return x_s
+        grad = self._grad(diffusion, x_t, t, cond)
+        for _ in range(self.n_guide_steps):
+            x_s = apply_conditioning(x_s + self.scale * grad * active[:, None, None], cond,
+                                     diffusion.action_dim)
+            active = active & self._unsatisfied(diffusion, x_s, t, s, cond)
+            if not active.any():
+                break
+            if self.recompute:
+                grad = self._grad(diffusion, x_s, s, cond)
+        return x_s

@@ -1,0 +1,1 @@
+"""Networks: temporal U-Net, DDPM; later the regressor and classifier."""

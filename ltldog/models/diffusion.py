@@ -1,0 +1,90 @@
+"""DDPM over trajectories with start/goal inpainting (Diffuser's GaussianDiffusion).
+
+Symbols: T = `n_timesteps` (diffusion steps), H = `horizon`; a trajectory x is (batch, H,
+transition) with transition = [action (action_dim), observation]. `cond` maps a time index
+to the observations it pins, e.g. {0: start (B, obs_dim), H - 1: goal (B, obs_dim)};
+`apply_conditioning` overwrites them in training inputs and after every reverse step.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .helpers import cosine_beta_schedule, extract
+
+Cond = dict[int, torch.Tensor]
+
+
+def apply_conditioning(x: torch.Tensor, cond: Cond, action_dim: int) -> torch.Tensor:
+    """A copy of x (B, H, transition) with x[:, k, action_dim:] = cond[k] for each k."""
+    x = x.clone()
+    for k, value in cond.items():
+        x[:, k, action_dim:] = value
+    return x
+
+
+class GaussianDiffusion(nn.Module):
+    def __init__(self, model: nn.Module, *, horizon: int, observation_dim: int, action_dim: int,
+                 n_timesteps: int, predict_epsilon: bool = False, clip_denoised: bool = True) -> None:
+        super().__init__()
+        self.model = model
+        self.horizon, self.observation_dim, self.action_dim = horizon, observation_dim, action_dim
+        self.transition_dim = observation_dim + action_dim
+        self.n_timesteps = n_timesteps
+        self.predict_epsilon, self.clip_denoised = predict_epsilon, clip_denoised
+
+        betas = cosine_beta_schedule(n_timesteps)
+        alphas_cumprod = torch.cumprod(1.0 - betas, dim=0)
+        alphas_cumprod_prev = torch.cat([torch.ones(1), alphas_cumprod[:-1]])
+        self.register_buffer("betas", betas)
+        # forward process q(x_t | x_0) = N(sqrt(abar_t) x_0, (1 - abar_t) I)
+        self.register_buffer("alphas_cumprod", alphas_cumprod)
+        self.register_buffer("alphas_cumprod_prev", alphas_cumprod_prev)
+        self.register_buffer("sqrt_alphas_cumprod", alphas_cumprod.sqrt())
+        self.register_buffer("sqrt_one_minus_alphas_cumprod", (1.0 - alphas_cumprod).sqrt())
+        # x_0 from x_t and epsilon
+        self.register_buffer("sqrt_recip_alphas_cumprod", (1.0 / alphas_cumprod).sqrt())
+        self.register_buffer("sqrt_recipm1_alphas_cumprod", (1.0 / alphas_cumprod - 1).sqrt())
+
+    # --- training ------------------------------------------------------------------------
+    def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """Sample q(x_t | x_0)."""
+        return (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
+                + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+
+    def loss(self, x0: torch.Tensor, cond: Cond, generator: torch.Generator | None = None) -> torch.Tensor:
+        """MSE of the denoiser at a uniform random step; x0 (B, H, transition)."""
+        B = x0.shape[0]
+        t = torch.randint(0, self.n_timesteps, (B,), device=x0.device, generator=generator)
+        noise = torch.randn(x0.shape, device=x0.device, generator=generator)
+        x_t = apply_conditioning(self.q_sample(x0, t, noise), cond, self.action_dim)
+        out = self.model(x_t, t)
+        if self.predict_epsilon:
+            return nn.functional.mse_loss(out, noise)
+        return nn.functional.mse_loss(apply_conditioning(out, cond, self.action_dim), x0)
+
+    # --- reverse process -------------------------------------------------------------------
+    def predict_x0(self, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """The denoiser's estimate of x_0 from x_t at steps t (B,), clipped to [-1, 1]."""
+        out = self.model(x_t, t)
+        if self.predict_epsilon:
+            out = (extract(self.sqrt_recip_alphas_cumprod, t, x_t.shape) * x_t
+                   - extract(self.sqrt_recipm1_alphas_cumprod, t, x_t.shape) * out)
+        return out.clamp(-1.0, 1.0) if self.clip_denoised else out
+
+    def step(self, x_t: torch.Tensor, x0: torch.Tensor, t: int, s: int, *, eta: float = 1.0,
+             generator: torch.Generator | None = None) -> torch.Tensor:
+        """x_s from x_t (s < t, s = -1 means the clean end) given the estimate x0.
+
+        The generalised DDIM step (Song et al. 2021): eta = 1 with s = t - 1 is exactly
+        DDPM's posterior q(x_{t-1} | x_t, x_0); eta = 1 with larger jumps is DDPM on a
+        respaced schedule; eta = 0 is deterministic DDIM.
+        """
+        abar_t = self.alphas_cumprod[t]
+        abar_s = self.alphas_cumprod[s] if s >= 0 else torch.ones((), device=x_t.device)
+        eps = (x_t - abar_t.sqrt() * x0) / (1 - abar_t).sqrt()
+        sigma = eta * ((1 - abar_s) / (1 - abar_t) * (1 - abar_t / abar_s)).clamp(min=0).sqrt()
+        mean = abar_s.sqrt() * x0 + (1 - abar_s - sigma**2).clamp(min=0).sqrt() * eps
+        if s < 0 or eta == 0:
+            return mean
+        return mean + sigma * torch.randn(x_t.shape, device=x_t.device, generator=generator)

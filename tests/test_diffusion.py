@@ -1,0 +1,99 @@
+"""Temporal U-Net, DDPM maths, the reverse loop, LTLDoG-S and resumable training."""
+import numpy as np
+import pytest
+import torch
+
+from ltldog.guidance import PosteriorGuide, sample, timesteps
+from ltldog.models.diffusion import GaussianDiffusion, apply_conditioning
+from ltldog.models.temporal import TemporalUnet
+
+
+def tiny(horizon=16, T=10, seed=0):
+    torch.manual_seed(seed)
+    net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
+    return GaussianDiffusion(net, horizon=horizon, observation_dim=4, action_dim=2, n_timesteps=T)
+
+
+def test_unet_shapes_and_the_authors_size():
+    net = TemporalUnet(transition_dim=6, dim=32, dim_mults=(1, 4, 8))
+    assert net(torch.randn(2, 256, 6), torch.tensor([0, 255])).shape == (2, 256, 6)
+    assert sum(p.numel() for p in net.parameters()) == 3_682_118  # Diffuser's Maze2d U-Net
+    with pytest.raises(ValueError, match="divisible by 4"):
+        net(torch.randn(1, 30, 6), torch.tensor([0]))
+
+
+def test_schedule_buffers_follow_the_module():
+    d = tiny()
+    assert {"betas", "alphas_cumprod", "sqrt_alphas_cumprod"} <= set(dict(d.named_buffers()))
+    assert d.alphas_cumprod.dtype == torch.float32
+    assert torch.all(d.alphas_cumprod[1:] < d.alphas_cumprod[:-1])
+
+
+def test_step_is_the_ddpm_posterior_for_consecutive_steps():
+    d = tiny(T=20)
+    x_t, x0 = torch.randn(3, 16, 6), torch.randn(3, 16, 6).clamp(-1, 1)
+    t = 7
+    ab, ab_prev, beta = d.alphas_cumprod[t], d.alphas_cumprod[t - 1], d.betas[t]
+    mean = (beta * ab_prev.sqrt() / (1 - ab)) * x0 + ((1 - ab_prev) * (1 - beta).sqrt() / (1 - ab)) * x_t
+    var = beta * (1 - ab_prev) / (1 - ab)
+    z = torch.randn(x_t.shape, generator=torch.Generator().manual_seed(5))
+    got = d.step(x_t, x0, t, t - 1, generator=torch.Generator().manual_seed(5))
+    torch.testing.assert_close(got, mean + var.sqrt() * z, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(d.step(x_t, x0, t, -1), x0)  # the clean end is x0 itself
+
+
+def test_timesteps():
+    assert timesteps(5) == [4, 3, 2, 1, 0]
+    assert timesteps(64, 8) == [63, 54, 45, 36, 27, 18, 9, 0]
+    with pytest.raises(ValueError):
+        timesteps(10, 0)
+
+
+def cond_for(batch, horizon, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return {0: torch.rand(batch, 4, generator=g) * 2 - 1,
+            horizon - 1: torch.rand(batch, 4, generator=g) * 2 - 1}
+
+
+@pytest.mark.parametrize("n_steps, eta", [(None, 1.0), (4, 1.0), (4, 0.0)])
+def test_sampling_holds_start_and_goal_exactly(n_steps, eta):
+    d = tiny()
+    cond = cond_for(5, 16)
+    plans = sample(d, cond, n_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
+    assert plans.shape == (5, 16, 6)
+    assert torch.equal(plans[:, 0, 2:], cond[0]) and torch.equal(plans[:, 15, 2:], cond[15])
+    again = sample(d, cond, n_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
+    assert torch.equal(plans, again)
+
+
+def toy_value(x0):
+    """Reach x >= 0.95 at some step (soft max over time): an LTLf 'F p' by hand."""
+    return torch.logsumexp((x0[:, :, 2] - 0.95) / 1e-2, dim=1) * 1e-2
+
+
+def test_posterior_guide_raises_the_value_on_a_toy_problem():
+    d = tiny(T=10)
+    cond = {0: torch.full((32, 4), -0.5), 15: torch.full((32, 4), -0.5)}
+    plain = sample(d, cond, generator=torch.Generator().manual_seed(3))
+    guide = PosteriorGuide(toy_value, scale=0.5, n_guide_steps=10, t_stopgrad=0)
+    guided = sample(d, cond, guide, generator=torch.Generator().manual_seed(3))
+    assert (toy_value(plain) > 0).sum() <= 8
+    assert (toy_value(guided) > 0).sum() >= (toy_value(plain) > 0).sum() + 16
+    assert toy_value(guided).mean() > toy_value(plain).mean()
+    assert torch.equal(guided[:, 0, 2:], cond[0]) and torch.equal(guided[:, 15, 2:], cond[15])
+
+
+def test_posterior_guide_leaves_satisfied_plans_alone():
+    d = tiny(T=6)
+    cond = {0: torch.zeros(4, 4), 15: torch.zeros(4, 4)}
+    always_true = lambda x0: torch.ones(x0.shape[0])  # noqa: E731
+    g = torch.Generator().manual_seed(0)
+    plain = sample(d, cond, generator=torch.Generator().manual_seed(0))
+    guided = sample(d, cond, PosteriorGuide(always_true, t_stopgrad=0), generator=g)
+    assert torch.equal(plain, guided)
+
+
+def test_apply_conditioning_copies():
+    x = torch.zeros(2, 4, 6)
+    y = apply_conditioning(x, {0: torch.ones(2, 4)}, action_dim=2)
+    assert x.abs().sum() == 0 and y[:, 0, 2:].sum() == 8 and y[:, 0, :2].sum() == 0

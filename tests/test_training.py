@@ -1,0 +1,63 @@
+"""Training: determinism, resume after interruption, refusal of a mismatched checkpoint."""
+import pytest
+import torch
+
+from ltldog.data.maze2d import generate
+from ltldog.data.windows import WindowDataset
+from ltldog.envs import maze2d
+from ltldog.experiments.artifacts import ArtifactMismatch
+from ltldog.experiments.planner import ensure_model, load_model
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.train import TrainConfig, train
+from ltldog.models.diffusion import GaussianDiffusion
+from ltldog.models.temporal import TemporalUnet
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    maze = maze2d.make("umaze")
+    return WindowDataset(generate(maze, 5000, seed=0, progress=False), maze, horizon=16, stride=2)
+
+
+def fresh():
+    torch.manual_seed(0)
+    net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
+    return GaussianDiffusion(net, horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+
+
+CONFIG = TrainConfig(steps=24, batch_size=8, ema_every=2, ema_start=6, checkpoint_every=8)
+
+
+def test_resumed_training_equals_an_uninterrupted_run(dataset, tmp_path):
+    whole = train(fresh(), dataset, CONFIG, tmp_path / "a.pt", progress=False)
+    # interrupted after 16 steps: the checkpoint of step 16 is what a killed run leaves
+    train(fresh(), dataset, TrainConfig(**{**vars(CONFIG), "steps": 16}), tmp_path / "b.pt",
+          progress=False)
+    state = torch.load(tmp_path / "b.pt", weights_only=True)
+    state["meta"]["train"]["steps"] = 24  # the same run, asked to go on to the end
+    torch.save(state, tmp_path / "b.pt")
+    resumed = train(fresh(), dataset, CONFIG, tmp_path / "b.pt", progress=False)
+    assert resumed["step"] == 24 and resumed["losses"] == whole["losses"]
+    for key in whole["ema"]:
+        torch.testing.assert_close(resumed["ema"][key], whole["ema"][key])
+
+
+def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):
+    train(fresh(), dataset, CONFIG, tmp_path / "c.pt", progress=False)
+    with pytest.raises(ArtifactMismatch, match="batch_size"):
+        train(fresh(), dataset, TrainConfig(**{**vars(CONFIG), "batch_size": 4}), tmp_path / "c.pt",
+              progress=False)
+
+
+def test_ensure_model_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = get_profile("smoke")
+    diffusion, normalizer = ensure_model(profile, "umaze", progress=False)
+    assert diffusion.horizon == profile.knots("umaze") and not diffusion.training
+    (model_pt,) = (tmp_path / "models").glob("*/model.pt")
+    stamp = model_pt.stat().st_mtime_ns
+    ensure_model(profile, "umaze", progress=False)
+    assert model_pt.stat().st_mtime_ns == stamp  # reused, not retrained
+    wrong = {**torch.load(model_pt, weights_only=True)["config"], "dim": 16}
+    with pytest.raises(ArtifactMismatch, match="dim: 8 -> 16"):
+        load_model(model_pt, wrong)

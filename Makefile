@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world notebooks-smoke clean-venv
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world planner-check clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -18,6 +18,7 @@ help:
 	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
 	@echo "make fig-maze2d-world  the mazes, regions and data figure (PROFILE=laptop|smoke|paper)"
+	@echo "make planner-check     unguided plan quality per maze; Diffuser vs LTLDoG-S on U-Maze"
 
 venv: $(STAMP)
 
@@ -60,6 +61,8 @@ results/executed/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	mv $@.part.ipynb $@
 
 fig-maze2d-world: results/executed/fig_maze2d_world_$(PROFILE).ipynb
+
+planner-check: results/executed/planner_check_$(PROFILE).ipynb
 
 table3:
 	@echo "make table3: not yet available (the Table III notebook is tracked in issue 6)" >&2

@@ -39,6 +39,10 @@ class Profile:
     ema_start: int = 2000
     checkpoint_every: int = 1000
     bf16: bool = False
+    # Evaluation sizes: random starts for unguided checks, formulas and trials per formula.
+    eval_starts: int = 100
+    eval_formulas: int = 200
+    eval_trials: int = 10
 
     def knots(self, maze: str) -> int:
         """Planned steps H / stride."""
@@ -58,14 +62,15 @@ PROFILES = {
         "smoke", dataset_steps={"umaze": 20_000, "medium": 20_000, "large": 20_000},
         horizon={"umaze": 64, "medium": 64, "large": 64}, stride=4, dim=8, dim_mults=(1, 2),
         n_diffusion_steps=8, train_steps={"umaze": 20, "medium": 20, "large": 20},
-        batch_size=8, grad_accum=1, ema_start=0, checkpoint_every=10),
+        batch_size=8, grad_accum=1, ema_start=0, checkpoint_every=10,
+        eval_starts=8, eval_formulas=20, eval_trials=2),
     # Data: all three paper-size streams take about 6.5 minutes on one core
     # (benchmarks/README.md), a small part of the 2-hour budget, so laptop keeps them.
     # Planner: the paper's horizons at stride 4, a smaller U-Net, 64 diffusion steps,
     # bf16 autocast; training steps sized to the budget (see README).
     "laptop": Profile(
         "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=64,
-        train_steps={"umaze": 6000, "medium": 6000, "large": 6000}, batch_size=64,
+        train_steps={"umaze": 8000, "medium": 7000, "large": 6000}, batch_size=64,
         grad_accum=1, ema_start=500, checkpoint_every=500, bf16=True),
     "paper": Profile("paper"),
 }

@@ -1,0 +1,117 @@
+"""Planning in Maze2d with a trained Diffuser: conditions, formula values, plan checks.
+
+Plans are normalised (batch, knots, 6) = [action (2), observation (x, y, vx, vy)]; the
+normaliser maps them to world units. A batch can carry one formula per element, so a table's
+200 formulas x 10 trials are planned in one call.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from ..data.windows import ACTION_DIM, LimitsNormalizer
+from ..envs.maze2d import Maze
+from ..guidance import PosteriorGuide, sample
+from ..ltl import Formula, check, evaluate
+from ..models.diffusion import GaussianDiffusion
+
+POS = slice(ACTION_DIM, ACTION_DIM + 2)  # x, y columns of a transition
+
+
+def conditions(normalizer: LimitsNormalizer, starts: np.ndarray, goal_xy: np.ndarray,
+               horizon: int) -> dict[int, torch.Tensor]:
+    """Inpainting targets: each start state (B, 4) at knot 0, the goal with zero velocity last."""
+    lo, hi = normalizer.low[ACTION_DIM:], normalizer.high[ACTION_DIM:]
+    norm = lambda s: torch.tensor(2 * (s - lo) / (hi - lo) - 1, dtype=torch.float32)  # noqa: E731
+    goal = np.broadcast_to(np.r_[goal_xy, 0.0, 0.0], starts.shape)
+    return {0: norm(np.asarray(starts, dtype=float)), horizon - 1: norm(goal)}
+
+
+def world_positions(x: torch.Tensor, normalizer: LimitsNormalizer) -> torch.Tensor:
+    """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser)."""
+    lo = torch.as_tensor(normalizer.low[POS], dtype=x.dtype)
+    hi = torch.as_tensor(normalizer.high[POS], dtype=x.dtype)
+    return (x[..., POS].clamp(-1, 1) + 1) / 2 * (hi - lo) + lo
+
+
+def world_plans(x: torch.Tensor, normalizer: LimitsNormalizer) -> np.ndarray:
+    """(B, H, 6) normalised -> (B, H, 4) world states (x, y, vx, vy)."""
+    return normalizer.unnormalize(x.detach().cpu().numpy())[..., ACTION_DIM:]
+
+
+def formula_value(maze: Maze, normalizer: LimitsNormalizer, formulas: Formula | Sequence[Formula],
+                  *, temperature: float = 1e-3, semantics: str = "ltlf"):
+    """x0 (B, H, 6) normalised -> (B,) soft formula value of the planned positions."""
+    props = list(maze.regions)
+
+    def value(x0: torch.Tensor) -> torch.Tensor:
+        return evaluate(formulas, maze.label(world_positions(x0, normalizer)), props,
+                        temperature=temperature, semantics=semantics)
+
+    return value
+
+
+def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze, starts: np.ndarray,
+         *, guide=None, n_steps: int | None = None, seed: int = 0, batch_size: int = 1000) -> np.ndarray:
+    """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, in batches of `batch_size`.
+
+    `guide` is None or a callable `guide(index) -> guide object` for the batch rows `index`
+    (so each chunk gets the formulas of its own rows).
+    """
+    out = []
+    gen = torch.Generator().manual_seed(seed)
+    for lo in range(0, len(starts), batch_size):
+        index = np.arange(lo, min(lo + batch_size, len(starts)))
+        cond = conditions(normalizer, starts[index], maze.goal_xy, diffusion.horizon)
+        x = sample(diffusion, cond, None if guide is None else guide(index), n_steps=n_steps,
+                   generator=gen)
+        out.append(world_plans(x, normalizer))
+    return np.concatenate(out)
+
+
+def posterior_guides(maze: Maze, normalizer: LimitsNormalizer, formulas: Sequence[Formula],
+                     **guide_kwargs):
+    """`guide(index)` factory of LTLDoG-S guides for per-row formulas."""
+    def make(index: np.ndarray) -> PosteriorGuide:
+        return PosteriorGuide(formula_value(maze, normalizer, [formulas[i] for i in index]),
+                              **guide_kwargs)
+    return make
+
+
+def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
+    """(B, H, >=2) world plans -> (B,) bool: the piecewise-linear path enters a wall cell."""
+    xy = plans[..., :2]
+    seg = np.linalg.norm(np.diff(xy, axis=1), axis=-1).max()
+    n = max(1, int(np.ceil(seg / spacing)))
+    frac = np.linspace(0, 1, n, endpoint=False)
+    dense = xy[:, :-1, None] + frac[None, None, :, None] * np.diff(xy, axis=1)[:, :, None]
+    dense = np.concatenate([dense.reshape(len(xy), -1, 2), xy[:, -1:]], axis=1)
+    return ~maze.is_free(dense).all(axis=1)
+
+
+def reaches_goal(maze: Maze, plans: np.ndarray, radius: float = 0.5) -> np.ndarray:
+    """(B,) bool: the plan's last position within `radius` of the goal."""
+    return np.linalg.norm(plans[:, -1, :2] - maze.goal_xy, axis=-1) <= radius
+
+
+def satisfaction(maze: Maze, trajectories: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.ndarray]:
+    """Per-trajectory verdicts: exact LTLf (`exact`) and the authors' DTL reading (`dtl`, value > 0)."""
+    props = list(maze.regions)
+    values = maze.label(torch.as_tensor(trajectories[..., :2], dtype=torch.float64))
+    return {"exact": check(list(formulas), values.numpy() > 0, props),
+            "dtl": (evaluate(list(formulas), values, props, semantics="dtl") > 0).numpy()}
+
+
+def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
+    """n D4RL-style start states (n, 4); in U-Maze re-drawn while inside the proposition
+    corridor (the authors re-reset while D4RL obs[1] > 2.5, i.e. world x > 0.7)."""
+    rng = np.random.default_rng(seed)
+    starts = []
+    while len(starts) < n:
+        s = maze.d4rl_start(rng)
+        if maze.name == "umaze" and maze.xy_to_d4rl(s[:2])[1] > 2.5:
+            continue
+        starts.append(s)
+    return np.array(starts)

@@ -1,0 +1,112 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Planner check: does the Diffuser plan well, and does LTLDoG-S steer it?
+#
+# Two checks behind Tables I and III (paper Sec. V). (1) Unguided Diffuser plans from random
+# D4RL starts to the fixed goal should end at the goal and stay out of the walls.
+# (2) On U-Maze, over 200 `Until_1_2_1_1` formulas with 10 trials each, LTLDoG-S (Alg. 1,
+# the authors' guidance settings) should satisfy far more formulas than Diffuser; the paper
+# reports planning satisfaction 83.8% vs 31.1% on training formulas (Table III), measured
+# with the authors' DTL reading. We report both readings and the share of plans that cross a
+# wall: satisfaction bought with infeasible plans is not a result.
+
+# %% tags=["parameters"]
+profile = "laptop"
+seed = 0
+guide_scale = 10.0  # the authors' LTLDoG-S settings
+guide_steps = 10
+
+# %%
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ltldog.envs import maze2d
+from ltldog.experiments import maze_planning as mp
+from ltldog.experiments.planner import ensure_model
+from ltldog.experiments.profiles import get_profile
+from ltldog.ltl import formula_set
+from ltldog.paths import FIGURES, RESULTS
+
+P = get_profile(profile)
+n_starts, n_formulas, n_trials = P.eval_starts, P.eval_formulas, P.eval_trials
+rows = []
+
+# %% [markdown]
+# ## 1. Unguided plans on every maze
+
+# %%
+for name in maze2d.NAMES:
+    maze = maze2d.make(name)
+    diffusion, normalizer = ensure_model(P, name, seed)
+    starts = mp.random_starts(maze, n_starts, seed=seed + 1)
+    tic = time.perf_counter()
+    plans = mp.plan(diffusion, normalizer, maze, starts, n_steps=P.sampling_steps, seed=seed)
+    seconds = time.perf_counter() - tic
+    for metric, hits in (("goal_reached", mp.reaches_goal(maze, plans)),
+                         ("wall_cross", mp.crosses_wall(maze, plans))):
+        rows.append(dict(env=name, method="diffuser", formulas="-", metric=metric,
+                         mean=100 * hits.mean(), std=0.0, n_groups=1, n_plans=len(plans),
+                         seconds=seconds))
+    print(f"{name}: goal {100 * mp.reaches_goal(maze, plans).mean():.0f}%, "
+          f"wall {100 * mp.crosses_wall(maze, plans).mean():.0f}%, {seconds:.1f} s")
+
+# %% [markdown]
+# ## 2. U-Maze: Diffuser vs LTLDoG-S over the formula set
+
+# %%
+maze = maze2d.make("umaze")
+diffusion, normalizer = ensure_model(P, "umaze", seed)
+props = list(maze.regions)
+formulas = formula_set("Until_1_2_1_1", props, n_formulas, seed=seed)
+per_plan = [f for f in formulas for _ in range(n_trials)]
+starts = mp.random_starts(maze, len(per_plan), seed=seed + 2)
+methods = {
+    "diffuser": None,
+    "ltldog_s": mp.posterior_guides(maze, normalizer, per_plan, scale=guide_scale,
+                                    n_guide_steps=guide_steps),
+    "ltldog_s_recompute": mp.posterior_guides(maze, normalizer, per_plan, scale=guide_scale,
+                                              n_guide_steps=guide_steps, recompute=True),
+}
+trial = np.tile(np.arange(n_trials), n_formulas)
+for method, guide in methods.items():
+    tic = time.perf_counter()
+    plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, n_steps=P.sampling_steps,
+                    seed=seed)
+    seconds = time.perf_counter() - tic
+    sat = mp.satisfaction(maze, plans, per_plan)
+    per_metric = {"planning_sat": sat["exact"], "planning_sat_dtl": sat["dtl"],
+                  "wall_cross": mp.crosses_wall(maze, plans)}
+    for metric, hits in per_metric.items():
+        groups = [100 * hits[trial == k].mean() for k in range(n_trials)]  # one trial per formula
+        rows.append(dict(env="umaze", method=method, formulas="all", metric=metric,
+                         mean=float(np.mean(groups)), std=float(np.std(groups)),
+                         n_groups=n_trials, n_plans=len(plans), seconds=seconds))
+    print(f"{method}: exact {100 * sat['exact'].mean():.1f}%, dtl {100 * sat['dtl'].mean():.1f}%, "
+          f"wall {100 * per_metric['wall_cross'].mean():.1f}%, {seconds:.0f} s")
+
+# %%
+table = pd.DataFrame(rows)
+RESULTS.mkdir(exist_ok=True)
+table.to_csv(RESULTS / f"planner_check_{profile}.csv", index=False)
+table.pivot_table(index=["env", "method"], columns="metric", values="mean").round(1)
+
+# %%
+part = table[(table.formulas == "all")]
+ax = part.pivot_table(index="method", columns="metric", values="mean").plot.bar(figsize=(7, 3.5))
+ax.set_ylabel("% of plans")
+ax.set_title(f"U-Maze, {n_formulas} formulas x {n_trials} trials ({profile})")
+plt.tight_layout()
+FIGURES.mkdir(exist_ok=True)
+plt.savefig(FIGURES / f"planner_check_{profile}.png", dpi=120)

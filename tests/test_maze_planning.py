@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+import torch
+
+from ltldog.data.windows import LimitsNormalizer
+from ltldog.envs import maze2d
+from ltldog.experiments.maze_planning import (
+    conditions, crosses_wall, formula_value, reaches_goal, satisfaction, world_plans,
+    world_positions)
+from ltldog.ltl import parse
+
+UMAZE = maze2d.make("umaze")
+NORM = LimitsNormalizer(np.array([-1, -1, -1.5, -1.5, -5, -5.0]), np.array([1, 1, 1.5, 1.5, 5, 5.0]))
+
+
+def test_conditions_round_trip_to_world():
+    starts = np.array([[1.0, 1.0, 0.5, -0.5], [-1.0, -1.0, 0.0, 0.0]])
+    cond = conditions(NORM, starts, UMAZE.goal_xy, horizon=8)
+    x = torch.zeros(2, 8, 6)
+    x[:, 0, 2:], x[:, 7, 2:] = cond[0], cond[7]
+    w = world_plans(x, NORM)
+    np.testing.assert_allclose(w[:, 0], starts, atol=1e-6)
+    np.testing.assert_allclose(w[:, -1], np.tile(np.r_[UMAZE.goal_xy, 0, 0], (2, 1)), atol=1e-6)
+    np.testing.assert_allclose(world_positions(x, NORM).numpy(), w[..., :2], atol=1e-6)
+
+
+def test_wall_crossing_is_detected_between_knots():
+    inside = np.array([[[-1.0, 1.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [1.0, -1.0]]])
+    through = np.array([[[-1.0, 1.0], [-1.0, -1.0]]])  # straight down through the U's wall
+    assert not crosses_wall(UMAZE, inside)[0]
+    assert crosses_wall(UMAZE, through)[0]
+    assert reaches_goal(UMAZE, inside[:, ::-1]).tolist() == [True]
+
+
+def test_formula_value_and_satisfaction_agree_on_a_path():
+    r = UMAZE.regions
+    path = np.concatenate([np.linspace(r["p5"].center, r["p0"].center, 30),
+                           np.linspace(r["p0"].center, UMAZE.goal_xy, 10)])[None]
+    formulas = [parse("F (p5 & F p0)"), parse("!p3 U p0")]
+    verdicts = satisfaction(UMAZE, np.repeat(path, 2, axis=0), formulas)
+    assert verdicts["exact"].tolist() == [True, False] and verdicts["dtl"].tolist() == [True, False]
+    lo, hi = NORM.low[2:4], NORM.high[2:4]
+    x0 = torch.zeros(2, 40, 6, dtype=torch.float64)
+    x0[..., 2:4] = torch.as_tensor(2 * (np.repeat(path, 2, axis=0) - lo) / (hi - lo) - 1)
+    values = formula_value(UMAZE, NORM, formulas)(x0)
+    assert values[0] > 0 > values[1]

@@ -97,3 +97,17 @@ def test_apply_conditioning_copies():
     x = torch.zeros(2, 4, 6)
     y = apply_conditioning(x, {0: torch.ones(2, 4)}, action_dim=2)
     assert x.abs().sum() == 0 and y[:, 0, 2:].sum() == 8 and y[:, 0, :2].sum() == 0
+
+
+def test_refine_raises_failing_values_and_keeps_endpoints():
+    from ltldog.guidance import refine
+
+    d = tiny(T=6)
+    cond = {0: torch.full((16, 4), -0.5), 15: torch.full((16, 4), -0.5)}
+    plans = sample(d, cond, generator=torch.Generator().manual_seed(2))
+    out = refine(plans, toy_value, cond, action_dim=2, max_step=0.5, steps=60, lr=0.05)
+    before, after = toy_value(plans), toy_value(out)
+    assert (after > 0).sum() > (before > 0).sum()
+    assert torch.equal(out[before > 0], plans[before > 0])  # satisfied plans untouched
+    assert torch.equal(out[:, 0, 2:], cond[0]) and torch.equal(out[:, 15, 2:], cond[15])
+    torch.testing.assert_close(out[..., 4:], plans[..., 4:])  # velocities as sampled

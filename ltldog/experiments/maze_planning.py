@@ -13,7 +13,7 @@ import torch
 
 from ..data.windows import ACTION_DIM, LimitsNormalizer
 from ..envs.maze2d import Maze
-from ..guidance import PosteriorGuide, sample
+from ..guidance import PosteriorGuide, refine, sample
 from ..ltl import Formula, check, evaluate
 from ..models.diffusion import GaussianDiffusion
 
@@ -54,11 +54,13 @@ def formula_value(maze: Maze, normalizer: LimitsNormalizer, formulas: Formula | 
 
 
 def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze, starts: np.ndarray,
-         *, guide=None, n_steps: int | None = None, seed: int = 0, batch_size: int = 1000) -> np.ndarray:
+         *, guide=None, refiner=None, n_steps: int | None = None, seed: int = 0,
+         batch_size: int = 1000) -> np.ndarray:
     """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, in batches of `batch_size`.
 
     `guide` is None or a callable `guide(index) -> guide object` for the batch rows `index`
-    (so each chunk gets the formulas of its own rows).
+    (so each chunk gets the formulas of its own rows); `refiner(index)` likewise returns a
+    function (x, cond) -> x applied to the sampled plans.
     """
     out = []
     gen = torch.Generator().manual_seed(seed)
@@ -67,6 +69,8 @@ def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze,
         cond = conditions(normalizer, starts[index], maze.goal_xy, diffusion.horizon)
         x = sample(diffusion, cond, None if guide is None else guide(index), n_steps=n_steps,
                    generator=gen)
+        if refiner is not None:
+            x = refiner(index)(x, cond)
         out.append(world_plans(x, normalizer))
     return np.concatenate(out)
 
@@ -78,6 +82,22 @@ def posterior_guides(maze: Maze, normalizer: LimitsNormalizer, formulas: Sequenc
         return PosteriorGuide(formula_value(maze, normalizer, [formulas[i] for i in index]),
                               **guide_kwargs)
     return make
+
+
+def refiners(maze: Maze, normalizer: LimitsNormalizer, formulas: Sequence[Formula],
+             max_step: float, **refine_kwargs):
+    """`refiner(index)` factory: refine each row's plan under its own formula."""
+    def make(index: np.ndarray):
+        value = formula_value(maze, normalizer, [formulas[i] for i in index])
+        return lambda x, cond: refine(x, value, cond, action_dim=ACTION_DIM, max_step=max_step,
+                                      **refine_kwargs)
+    return make
+
+
+def max_knot_step(dataset) -> float:
+    """The largest knot-to-knot position step of the training windows, normalised units."""
+    pos = dataset.normalizer.normalize(dataset.data)[:, POS]
+    return float(np.linalg.norm(pos[dataset.stride:] - pos[:-dataset.stride], axis=1).max())
 
 
 def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:

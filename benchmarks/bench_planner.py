@@ -1,0 +1,86 @@
+"""Time the Diffuser planner: training steps/s and reverse-sampling plans/s per profile and maze.
+
+    python benchmarks/bench_planner.py [--profiles laptop paper] [--batch 500]
+
+Training: `--train-steps` optimiser steps at the profile's batch size and precision.
+Sampling: one full reverse pass of the profile (its sampling steps) for a batch of `--batch`
+plans, unguided and with LTLDoG-S in its worst case (no element satisfied early, so every
+step pays the gradient and all `n_guide_steps` checks); random weights, so the cost is
+that of the network, not of a trained model's early stops. Prints a markdown table.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+import torch
+
+from ltldog.experiments.planner import build_diffusion, model_config, train_config
+from ltldog.experiments.profiles import get_profile
+from ltldog.guidance import PosteriorGuide, sample, timesteps
+
+
+def train_rate(profile, maze: str, n: int) -> float:
+    config = model_config(profile, maze, 0)
+    tc = train_config(profile, maze, 0)
+    d = build_diffusion(config)
+    opt = torch.optim.Adam(d.parameters(), lr=tc.lr)
+    x0 = torch.rand(tc.batch_size, config["knots"], 6) * 2 - 1
+    cond = {0: x0[:, 0, 2:], config["knots"] - 1: x0[:, -1, 2:]}
+    for i in range(n + 2):
+        if i == 2:
+            start = time.perf_counter()
+        for _ in range(tc.grad_accum):
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=tc.bf16):
+                loss = d.loss(x0, cond)
+            loss.backward()
+        opt.step()
+        opt.zero_grad()
+    return n / (time.perf_counter() - start)
+
+
+def sample_seconds(profile, maze: str, batch: int, guided: bool, reverse_steps: int) -> float:
+    """Seconds for a full reverse pass, extrapolated from `reverse_steps` timed steps."""
+    config = model_config(profile, maze, 0)
+    d = build_diffusion(config).eval()
+    cond = {0: torch.zeros(batch, 4), config["knots"] - 1: torch.zeros(batch, 4)}
+    never = lambda x0: x0[:, :, 2].mean(1) - 10.0  # noqa: E731 (never positive: worst case)
+    guide = PosteriorGuide(never, scale=1e-3, t_stopgrad=0) if guided else None
+    start = time.perf_counter()
+    sample(d, cond, guide, n_steps=reverse_steps)  # a few evenly spaced steps, same cost each
+    per_step = (time.perf_counter() - start) / reverse_steps
+    return per_step * len(timesteps(d.n_timesteps, profile.sampling_steps))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--profiles", nargs="*", default=["laptop", "paper"])
+    ap.add_argument("--mazes", nargs="*", default=["umaze", "medium", "large"])
+    ap.add_argument("--batch", type=int, default=500)
+    ap.add_argument("--train-steps", type=int, default=5)
+    ap.add_argument("--reverse-steps", type=int, default=3)
+    args = ap.parse_args()
+    print(f"machine: {platform.machine()}, {torch.get_num_threads()} torch threads, torch {torch.__version__}")
+    print()
+    print("| profile | maze | knots | params | train batch | bf16 | train steps/s | reverse steps "
+          f"| unguided plans/s (batch {args.batch}) | LTLDoG-S worst-case plans/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name in args.profiles:
+        p = get_profile(name)
+        for maze in args.mazes:
+            config = model_config(p, maze, 0)
+            params = sum(x.numel() for x in build_diffusion(config).parameters())
+            rate = train_rate(p, maze, args.train_steps)
+            n_rev = len(timesteps(p.n_diffusion_steps, p.sampling_steps))
+            plain = sample_seconds(p, maze, args.batch, False, args.reverse_steps)
+            guided = sample_seconds(p, maze, args.batch, True, args.reverse_steps)
+            print(f"| {name} | {maze} | {config['knots']} | {params / 1e6:.2f}M | "
+                  f"{p.batch_size}x{p.grad_accum} | {p.bf16} | {rate:.2f} | {n_rev} | "
+                  f"{args.batch / plain:.1f} | {args.batch / guided:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    np.random.seed(0)
+    main()

@@ -50,19 +50,19 @@ $(LAB_OVERRIDES): $(STAMP)
 	echo '{"@jupyterlab/docmanager-extension:plugin": {"defaultViewers": {"python": "Jupytext Notebook"}}}' > $@
 
 # Notebooks: jupytext turns notebooks/X.py into build/X.ipynb, papermill runs it with the
-# profile and writes results/executed/X_<profile>.ipynb (renamed into place when complete).
+# profile and writes results/notebooks/X_<profile>.ipynb (renamed into place when complete).
 build/%.ipynb: notebooks/%.py $(STAMP)
 	@mkdir -p build
 	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel python3 -o $@ $<
 
-results/executed/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
-	@mkdir -p results/executed
+results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
+	@mkdir -p results/notebooks
 	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE)
 	mv $@.part.ipynb $@
 
-fig-maze2d-world: results/executed/fig_maze2d_world_$(PROFILE).ipynb
+fig-maze2d-world: results/notebooks/fig_maze2d_world_$(PROFILE).ipynb
 
-planner-check: results/executed/planner_check_$(PROFILE).ipynb
+planner-check: results/notebooks/planner_check_$(PROFILE).ipynb
 
 table3:
 	@echo "make table3: not yet available (the Table III notebook is tracked in issue 6)" >&2

@@ -73,14 +73,10 @@ class _MinMax:
         return self.cummax(x.flip(-1)).flip(-1)
 
 
-class SoftLTLf:
-    """Correct LTLf robustness over (group, time) tensors."""
+class _Robustness:
+    """Negation, and, or shared by both readings: -x, soft (or hard) min and max."""
 
-    def __init__(self, ops: _MinMax, big: float) -> None:
-        self.ops, self.big = ops, big
-
-    def const(self, value: bool, like: torch.Tensor) -> torch.Tensor:
-        return torch.full_like(like, self.big if value else -self.big)
+    ops: _MinMax
 
     def neg(self, x: torch.Tensor) -> torch.Tensor:
         return -x
@@ -90,6 +86,17 @@ class SoftLTLf:
 
     def disj(self, xs: list[torch.Tensor]) -> torch.Tensor:
         return self.ops.maxn(xs)
+
+
+class SoftLTLf(_Robustness):
+    """Correct LTLf robustness over (group, time) tensors."""
+
+    def __init__(self, ops: _MinMax, big: float) -> None:
+        self.ops, self.big = ops, big
+
+    def const(self, value: bool, like: torch.Tensor) -> torch.Tensor:
+        return torch.full_like(like, self.big if value else -self.big)
+
 
     def next(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([x[:, 1:], torch.full_like(x[:, :1], -self.big)], dim=1)
@@ -137,7 +144,7 @@ def _suffix_clamps(p: torch.Tensor, q: torch.Tensor, ops: _MinMax, big: float):
     return out_p, out_q
 
 
-class DTLCompat:
+class DTLCompat(_Robustness):
     """The authors' DTL evaluator: temporal operators aggregate over the whole trace from step 0."""
 
     def __init__(self, ops: _MinMax, one: float) -> None:
@@ -146,14 +153,6 @@ class DTLCompat:
     def const(self, value: bool, like: torch.Tensor) -> torch.Tensor:
         return torch.zeros_like(like)
 
-    def neg(self, x: torch.Tensor) -> torch.Tensor:
-        return -x
-
-    def conj(self, xs: list[torch.Tensor]) -> torch.Tensor:
-        return self.ops.minn(xs)
-
-    def disj(self, xs: list[torch.Tensor]) -> torch.Tensor:
-        return self.ops.maxn(xs)
 
     def next(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([x[:, 1:], torch.full_like(x[:, :1], self.one)], dim=1)

@@ -116,7 +116,7 @@ def test_d4rl_starts_are_free_and_jittered():
     starts = np.array([maze.d4rl_start(rng) for _ in range(500)])
     assert maze.is_free(starts[:, :2], clearance=maze2d.BALL_RADIUS).all()
     cells = maze.xy_to_cell(starts[:, :2])
-    offsets = starts[:, :2] - np.array([maze.cell_to_xy(*c) for c in cells])
+    offsets = starts[:, :2] - np.array([maze.d4rl_cell_xy(*c) for c in cells])
     assert np.abs(offsets).max() <= 0.1 and np.abs(offsets).max() > 0.09
     assert 0.08 < starts[:, 2:].std() < 0.12
     assert len({tuple(c) for c in cells}) == len(maze.free_cells)

@@ -29,7 +29,9 @@ def test_wall_crossing_is_detected_between_knots():
     through = np.array([[[-1.0, 1.0], [-1.0, -1.0]]])  # straight down through the U's wall
     assert not crosses_wall(UMAZE, inside)[0]
     assert crosses_wall(UMAZE, through)[0]
-    assert reaches_goal(UMAZE, inside[:, ::-1]).tolist() == [True]
+    to_goal = np.concatenate([inside[:, ::-1], inside[:, :1]], axis=1)  # last two knots at goal
+    assert reaches_goal(UMAZE, to_goal).tolist() == [True]
+    assert reaches_goal(UMAZE, inside[:, ::-1]).tolist() == [False]  # only the pinned end is
 
 
 def test_formula_value_and_satisfaction_agree_on_a_path():
@@ -44,3 +46,11 @@ def test_formula_value_and_satisfaction_agree_on_a_path():
     x0[..., 2:4] = torch.as_tensor(2 * (np.repeat(path, 2, axis=0) - lo) / (hi - lo) - 1)
     values = formula_value(UMAZE, NORM, formulas)(x0)
     assert values[0] > 0 > values[1]
+
+
+def test_random_starts_avoid_the_goal_and_the_umaze_corridor():
+    from ltldog.experiments.maze_planning import random_starts
+
+    starts = random_starts(UMAZE, 300, seed=0)
+    assert (np.linalg.norm(starts[:, :2] - UMAZE.goal_xy, axis=1) > 0.5).all()
+    assert (starts[:, 0] <= 0.7).all() and UMAZE.is_free(starts[:, :2]).all()

@@ -3,8 +3,8 @@
 `generate(maze, n_steps, seed)` follows D4RL's recipe (Farama-Foundation/D4RL
 scripts/generation/generate_maze2d_datasets.py; reference/environments-and-data.md §5.3,
 §7): one continuous stream, the agent reset once, the expert (`WaypointController`) driving
-to uniformly random free cells, a new goal when within 0.1 of the current one or after
-`max_episode_steps` steps; optional N(0, noise^2) action noise (D4RL v1 likely none,
+to uniformly random free cells (D4RL's `set_target`: qpos (i, j) + U(-0.1, 0.1)), a new
+goal when within 0.1 of the current one or after `max_episode_steps` steps; optional N(0, noise^2) action noise (D4RL v1 likely none,
 Minari 0.5). States are world-frame (x, y, vx, vy).
 
 `save_minari` cuts the stream at its goal switches into episodes and writes it with
@@ -56,13 +56,13 @@ def generate(maze: Maze, n_steps: int, seed: int, *, noise: float = 0.0,
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
     rng = np.random.default_rng(seed)
     env = maze.env()
-    obs, _ = env.reset(seed=seed)
-    state = obs["observation"]
+    env.reset(seed=seed)
+    state = env.set_state(maze.d4rl_start(rng))["observation"]  # D4RL's reset_model
     cells = maze.free_cells
     expert = WaypointController(maze, rng)
 
     def new_goal(pos):
-        goal = maze.cell_to_xy(*cells[rng.integers(len(cells))])
+        goal = maze.d4rl_cell_xy(*cells[rng.integers(len(cells))]) + rng.uniform(-0.1, 0.1, 2)
         expert.set_goal(goal, pos)
         return goal
 

@@ -2,9 +2,9 @@
 
 - `WaypointController`: D4RL's data-collection expert (d4rl/pointmaze/waypoint_controller.py):
   a shortest cell path to the goal (BFS on the grid, equal to D4RL's Q-iteration on a
-  deterministic grid), each intermediate waypoint jittered by 0.2*U(0,1) towards the cell's
-  upper-left as in D4RL's frame, action = clip(10 (wp - pos) - vel, -1, 1), next waypoint
-  within 0.1, done within 0.1 of the goal.
+  deterministic grid); each intermediate waypoint is D4RL's qpos (i, j) - 0.2 U(0,1) per
+  axis (in world xy: between the cell centre and 0.2 towards +x, -y), action =
+  clip(10 (wp - pos) - vel, -1, 1), next waypoint within 0.1, done within 0.1 of the goal.
 - `C1`: Diffuser's tracker (clear-nus/ltldog maze2d/scripts/test_maze2d.py): at step t aim
   at plan[t+1]: action = (wp_pos - pos) + (wp_vel - vel); past the plan's end hold the
   last state with zero velocity.
@@ -67,9 +67,10 @@ class WaypointController:
     def set_goal(self, goal_xy: np.ndarray, pos: np.ndarray) -> None:
         cells = shortest_cell_path(self.maze, tuple(self.maze.xy_to_cell(pos)),
                                    tuple(self.maze.xy_to_cell(goal_xy)))
-        # D4RL subtracts 0.2*U(0,1) from (row, col): towards -x and +y in world xy.
-        jitter = self.jitter * self.rng.random((len(cells), 2)) * np.array([-1.0, 1.0])
-        self._waypoints = [self.maze.cell_to_xy(*c) + jitter[k] for k, c in enumerate(cells[1:-1])]
+        # D4RL aims at qpos (i, j) - 0.2 U(0,1) per axis, in its own frame
+        jitter = self.jitter * self.rng.random((len(cells), 2))
+        self._waypoints = [self.maze.d4rl_to_xy(np.array(c) - jitter[k])
+                           for k, c in enumerate(cells[1:-1])]
         self._goal = np.asarray(goal_xy, dtype=float)
         self._waypoints.append(self._goal)
 

@@ -12,6 +12,10 @@ Task settings follow D4RL's `maze2d-{umaze,medium,large}-v1`: a fixed goal at th
 (umaze (1,1), medium (6,6), large (7,9); `reset_target=False` for all three, medium
 included, per D4RL `d4rl/pointmaze/__init__.py`), episodes of 300/600/800 steps, and a
 sparse reward of 1 while within 0.5 of the goal (gymnasium-robotics' own uses 0.45).
+D4RL places its goal, its starts and its expert's waypoints at integer cells of its qpos
+frame, 0.2 off the cell centres (towards +x, -y in world xy); this module and the data
+expert keep that offset (`d4rl_cell_xy`), so regenerated data hugs the corridors as D4RL's
+does and the authors' regions sit where they sat relative to the data.
 """
 from __future__ import annotations
 
@@ -88,7 +92,13 @@ class Maze:
 
     @property
     def goal_xy(self) -> np.ndarray:
-        return self.cell_to_xy(*self.goal_cell)
+        """D4RL's target: the integer G cell in D4RL's qpos frame, i.e. 0.2 off the cell
+        centre towards +x and -y (D4RL compares qpos with integer cells throughout)."""
+        return self.d4rl_to_xy(self.goal_cell)
+
+    def d4rl_cell_xy(self, i: float, j: float) -> np.ndarray:
+        """World xy of D4RL's point for cell (i, j): qpos (i, j), 0.2 off the cell centre."""
+        return self.d4rl_to_xy((i, j))
 
     @property
     def free_cells(self) -> list[tuple[int, int]]:
@@ -128,10 +138,10 @@ class Maze:
         return np.stack([-v[..., 1], v[..., 0]], -1)
 
     def d4rl_start(self, rng: np.random.Generator) -> np.ndarray:
-        """A start state (x, y, vx, vy) drawn as D4RL's `reset_model`: a uniform free cell,
-        U(-0.1, 0.1) position jitter and N(0, 0.1^2) velocity."""
+        """A start state (x, y, vx, vy) drawn as D4RL's `reset_model`: a uniform free cell as
+        qpos (i, j), U(-0.1, 0.1) qpos jitter, and N(0, 0.1^2) velocity."""
         i, j = self.free_cells[rng.integers(len(self.free_cells))]
-        xy = self.cell_to_xy(i, j) + rng.uniform(-0.1, 0.1, 2)
+        xy = self.d4rl_cell_xy(i, j) + rng.uniform(-0.1, 0.1, 2)
         return np.r_[xy, 0.1 * rng.standard_normal(2)]
 
     def is_free(self, xy: np.ndarray, clearance: float = 0.0) -> np.ndarray:

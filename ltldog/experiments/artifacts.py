@@ -77,7 +77,7 @@ def minari_root(root: Path) -> Iterator[None]:
 
 def dataset_config(profile: Profile, maze: str, seed: int) -> dict[str, Any]:
     return {"kind": "maze2d-stream", "maze": maze, "n_steps": profile.steps_for(maze),
-            "noise": profile.data_noise, "seed": seed, "recipe": "d4rl-waypoint-v1"}
+            "noise": profile.data_noise, "seed": seed, "recipe": "d4rl-waypoint-v2"}
 
 
 def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):

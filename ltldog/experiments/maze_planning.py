@@ -112,8 +112,9 @@ def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.nda
 
 
 def reaches_goal(maze: Maze, plans: np.ndarray, radius: float = 0.5) -> np.ndarray:
-    """(B,) bool: the plan's last position within `radius` of the goal."""
-    return np.linalg.norm(plans[:, -1, :2] - maze.goal_xy, axis=-1) <= radius
+    """(B,) bool: the plan's last free knot (the one before the pinned goal) within `radius`
+    of the goal, so a plan that jumps to its pinned end does not count."""
+    return np.linalg.norm(plans[:, -2, :2] - maze.goal_xy, axis=-1) <= radius
 
 
 def satisfaction(maze: Maze, trajectories: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.ndarray]:
@@ -125,12 +126,17 @@ def satisfaction(maze: Maze, trajectories: np.ndarray, formulas: Sequence[Formul
 
 
 def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
-    """n D4RL-style start states (n, 4); in U-Maze re-drawn while inside the proposition
-    corridor (the authors re-reset while D4RL obs[1] > 2.5, i.e. world x > 0.7)."""
+    """n D4RL-style start states (n, 4), re-drawn while within the 0.5 success radius of the
+    goal (gymnasium-robotics' reset rule: the planner never sees a window start there, since
+    the data's paths begin where the agent leaves the goal region) and, in U-Maze, while
+    inside the proposition corridor (the authors re-reset while D4RL obs[1] > 2.5, i.e.
+    world x > 0.7)."""
     rng = np.random.default_rng(seed)
     starts = []
     while len(starts) < n:
         s = maze.d4rl_start(rng)
+        if np.linalg.norm(s[:2] - maze.goal_xy) <= 0.5:
+            continue
         if maze.name == "umaze" and maze.xy_to_d4rl(s[:2])[1] > 2.5:
             continue
         starts.append(s)

@@ -22,8 +22,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-guide_scale = 10.0  # the authors' LTLDoG-S settings
-guide_steps = 10
+guide_scale = None  # None: the profile's LTLDoG-S scale
 
 # %%
 import time
@@ -32,8 +31,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
+from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.planner import ensure_model
 from ltldog.experiments.profiles import get_profile
 from ltldog.ltl import formula_set
@@ -41,6 +42,8 @@ from ltldog.paths import FIGURES, RESULTS
 
 P = get_profile(profile)
 n_starts, n_formulas, n_trials = P.eval_starts, P.eval_formulas, P.eval_trials
+settings = dict(scale=guide_scale or P.guide_scale, n_guide_steps=P.guide_steps,
+                t_stopgrad=P.guide_t_stopgrad)
 rows = []
 
 # %% [markdown]
@@ -64,6 +67,11 @@ for name in maze2d.NAMES:
 
 # %% [markdown]
 # ## 2. U-Maze: Diffuser vs LTLDoG-S over the formula set
+#
+# Beside the faithful LTLDoG-S (the gradient through the denoiser, re-added up to 10 times),
+# two of this project's variants: `recompute` (the gradient recomputed before every repeat)
+# and `refine` (LTLDoG-S, then 30 Adam steps on the positions of the plans that still fail,
+# under a step-length penalty; see `ltldog.guidance.refine`).
 
 # %%
 maze = maze2d.make("umaze")
@@ -74,27 +82,37 @@ per_plan = [f for f in formulas for _ in range(n_trials)]
 starts = mp.random_starts(maze, len(per_plan), seed=seed + 2)
 methods = {
     "diffuser": None,
-    "ltldog_s": mp.posterior_guides(maze, normalizer, per_plan, scale=guide_scale,
-                                    n_guide_steps=guide_steps),
-    "ltldog_s_recompute": mp.posterior_guides(maze, normalizer, per_plan, scale=guide_scale,
-                                              n_guide_steps=guide_steps, recompute=True),
+    "ltldog_s": mp.posterior_guides(maze, normalizer, per_plan, **settings),
+    "ltldog_s_recompute": mp.posterior_guides(maze, normalizer, per_plan, **settings,
+                                              recompute=True),
 }
+windows = WindowDataset(ensure_dataset(P, "umaze", seed), maze, P.knots("umaze"), P.stride)
+refiner = mp.refiners(maze, normalizer, per_plan, max_step=mp.max_knot_step(windows))
 trial = np.tile(np.arange(n_trials), n_formulas)
-for method, guide in methods.items():
+runs = [(m, g, None) for m, g in methods.items()] + [
+    ("ltldog_s_refine", methods["ltldog_s"], refiner)]
+for method, guide, refine_with in runs:
     tic = time.perf_counter()
-    plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, n_steps=P.sampling_steps,
-                    seed=seed)
+    plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refine_with,
+                    n_steps=P.sampling_steps, seed=seed)
     seconds = time.perf_counter() - tic
     sat = mp.satisfaction(maze, plans, per_plan)
+    executed = mp.execute(maze, plans, "C1", stride=P.stride)
+    rolled = mp.satisfaction(maze, np.stack([r.states for r in executed]), per_plan)
     per_metric = {"planning_sat": sat["exact"], "planning_sat_dtl": sat["dtl"],
-                  "wall_cross": mp.crosses_wall(maze, plans)}
+                  "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],
+                  "wall_cross": mp.crosses_wall(maze, plans),
+                  "reward": np.array([r.total_reward for r in executed])}
     for metric, hits in per_metric.items():
-        groups = [100 * hits[trial == k].mean() for k in range(n_trials)]  # one trial per formula
+        unit = 1 if metric == "reward" else 100  # rates in percent, reward as summed
+        groups = [unit * hits[trial == k].mean() for k in range(n_trials)]  # one trial per formula
         rows.append(dict(env="umaze", method=method, formulas="all", metric=metric,
                          mean=float(np.mean(groups)), std=float(np.std(groups)),
                          n_groups=n_trials, n_plans=len(plans), seconds=seconds))
-    print(f"{method}: exact {100 * sat['exact'].mean():.1f}%, dtl {100 * sat['dtl'].mean():.1f}%, "
-          f"wall {100 * per_metric['wall_cross'].mean():.1f}%, {seconds:.0f} s")
+    print(f"{method}: planning exact {100 * sat['exact'].mean():.1f}%, dtl "
+          f"{100 * sat['dtl'].mean():.1f}%; rollout exact {100 * rolled['exact'].mean():.1f}%, dtl "
+          f"{100 * rolled['dtl'].mean():.1f}%; wall {100 * per_metric['wall_cross'].mean():.1f}%; "
+          f"sampling {seconds:.0f} s")
 
 # %%
 table = pd.DataFrame(rows)
@@ -103,7 +121,7 @@ table.to_csv(RESULTS / f"planner_check_{profile}.csv", index=False)
 table.pivot_table(index=["env", "method"], columns="metric", values="mean").round(1)
 
 # %%
-part = table[(table.formulas == "all")]
+part = table[(table.formulas == "all") & (table.metric != "reward")]
 ax = part.pivot_table(index="method", columns="metric", values="mean").plot.bar(figsize=(7, 3.5))
 ax.set_ylabel("% of plans")
 ax.set_title(f"U-Maze, {n_formulas} formulas x {n_trials} trials ({profile})")

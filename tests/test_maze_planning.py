@@ -54,3 +54,25 @@ def test_random_starts_avoid_the_goal_and_the_umaze_corridor():
     starts = random_starts(UMAZE, 300, seed=0)
     assert (np.linalg.norm(starts[:, :2] - UMAZE.goal_xy, axis=1) > 0.5).all()
     assert (starts[:, 0] <= 0.7).all() and UMAZE.is_free(starts[:, :2]).all()
+
+
+def test_upsampled_plans_keep_knots_and_interpolate():
+    from ltldog.experiments.maze_planning import upsample_plans
+
+    plans = np.random.default_rng(0).normal(size=(3, 5, 4))
+    up = upsample_plans(plans, 4)
+    assert up.shape == (3, 17, 4)
+    np.testing.assert_allclose(up[:, ::4], plans)
+    np.testing.assert_allclose(up[:, 2], (plans[:, 0] + plans[:, 1]) / 2)
+
+
+def test_execute_follows_a_plan_to_the_goal():
+    from ltldog.experiments.maze_planning import execute
+
+    path = np.array([[-0.8, -1.2], [0.0, -1.2], [1.0, -1.0], [1.0, 0.0], [1.0, 0.8], [-0.8, 0.8]])
+    dense = np.concatenate([np.linspace(a, b, 40, endpoint=False) for a, b in zip(path, path[1:])]
+                           + [path[-1:]])
+    vel = np.gradient(dense, axis=0) / 0.01
+    plan = np.concatenate([dense, vel], axis=1)[None, ::4]  # knots 4 raw steps apart
+    (ro,) = execute(UMAZE, plan, "C1", stride=4)
+    assert np.linalg.norm(ro.states[-1, :2] - UMAZE.goal_xy) < 0.3 and ro.total_reward > 0

@@ -136,15 +136,19 @@ def normalized_score(maze: Maze, total_reward: float) -> float:
 
 
 def rollout(maze: Maze, plan: np.ndarray, controller: str = "C1", seed: int = 0,
-            steps: int | None = None, **controller_kwargs) -> Rollout:
-    """Execute `plan` (H, 4) from its first state with controller "C1" or "C2"."""
+            steps: int | None = None, env=None, **controller_kwargs) -> Rollout:
+    """Execute `plan` (H, 4) from its first state with controller "C1" or "C2".
+
+    `env` (from `maze.env()`) may be passed to reuse one simulator across many rollouts.
+    """
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {sorted(CONTROLLERS)}")
     plan = np.asarray(plan, dtype=float)
     if plan.ndim != 2 or plan.shape[1] != 4:
         raise ValueError(f"plan must be (H, 4) world states (x, y, vx, vy), got {plan.shape}")
     ctrl = CONTROLLERS[controller](plan, **controller_kwargs)
-    env = maze.env()
+    own = env is None
+    env = maze.env() if own else env
     env.reset(seed=seed)
     obs = env.set_state(plan[0])
     states, actions, rewards = [obs["observation"].copy()], [], []
@@ -154,7 +158,8 @@ def rollout(maze: Maze, plan: np.ndarray, controller: str = "C1", seed: int = 0,
         states.append(obs["observation"].copy())
         actions.append(np.clip(a, -1, 1))
         rewards.append(r)
-    env.close()
+    if own:
+        env.close()
     states_arr = np.asarray(states)
     total = float(np.sum(rewards))
     return Rollout(states_arr, np.asarray(actions), np.asarray(rewards),

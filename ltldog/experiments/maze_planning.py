@@ -141,3 +141,33 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
             continue
         starts.append(s)
     return np.array(starts)
+
+
+def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: int = 1,
+            progress: bool = False) -> list:
+    """Roll every plan (B, H, 4) out with `controller`, in one reused simulator.
+
+    A plan of knots `stride` raw steps apart is linearly interpolated to raw steps first
+    (C1 aims at the next raw-step waypoint).
+    """
+    from tqdm.auto import tqdm
+
+    from ..envs.control import rollout
+
+    if stride > 1:
+        plans = upsample_plans(plans, stride)
+    env = maze.env()
+    try:
+        return [rollout(maze, p, controller, seed=k, env=env)
+                for k, p in enumerate(tqdm(plans, desc=f"rollouts {controller}", disable=not progress))]
+    finally:
+        env.close()
+
+
+def upsample_plans(plans: np.ndarray, stride: int) -> np.ndarray:
+    """(B, H, D) knots `stride` raw steps apart -> (B, (H - 1) stride + 1, D), every state
+    column (positions and velocities alike) linearly interpolated between knots."""
+    B, H, D = plans.shape
+    frac = np.arange(stride) / stride
+    seg = plans[:, :-1, None] + frac[None, None, :, None] * np.diff(plans, axis=1)[:, :, None]
+    return np.concatenate([seg.reshape(B, (H - 1) * stride, D), plans[:, -1:]], axis=1)

@@ -39,6 +39,10 @@ class Profile:
     ema_start: int = 2000
     checkpoint_every: int = 1000
     bf16: bool = False
+    # LTLDoG-S (the authors': scale 10, 10 repeats, t_stopgrad 2; reference §5)
+    guide_scale: float = 10.0
+    guide_steps: int = 10
+    guide_t_stopgrad: int = 2
     # Evaluation sizes: random starts for unguided checks, formulas and trials per formula.
     eval_starts: int = 100
     eval_formulas: int = 200

@@ -8,7 +8,7 @@ from ltldog.envs import maze2d
 from ltldog.experiments.artifacts import ArtifactMismatch
 from ltldog.experiments.planner import ensure_model, load_model
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.train import TrainConfig, train
+from ltldog.experiments.train import TrainConfig, diffusion_loss, train, window_batches
 from ltldog.models.diffusion import GaussianDiffusion
 from ltldog.models.temporal import TemporalUnet
 
@@ -17,6 +17,10 @@ from ltldog.models.temporal import TemporalUnet
 def dataset():
     maze = maze2d.make("umaze")
     return WindowDataset(generate(maze, 5000, seed=0, progress=False), maze, horizon=16, stride=2)
+
+
+def run(dataset, config, path):
+    return train(fresh(), window_batches(dataset, 2), diffusion_loss, config, path, progress=False)
 
 
 def fresh():
@@ -29,24 +33,22 @@ CONFIG = TrainConfig(steps=24, batch_size=8, ema_every=2, ema_start=6, checkpoin
 
 
 def test_resumed_training_equals_an_uninterrupted_run(dataset, tmp_path):
-    whole = train(fresh(), dataset, CONFIG, tmp_path / "a.pt", progress=False)
+    whole = run(dataset, CONFIG, tmp_path / "a.pt")
     # interrupted after 16 steps: the checkpoint of step 16 is what a killed run leaves
-    train(fresh(), dataset, TrainConfig(**{**vars(CONFIG), "steps": 16}), tmp_path / "b.pt",
-          progress=False)
+    run(dataset, TrainConfig(**{**vars(CONFIG), "steps": 16}), tmp_path / "b.pt")
     state = torch.load(tmp_path / "b.pt", weights_only=True)
     state["meta"]["train"]["steps"] = 24  # the same run, asked to go on to the end
     torch.save(state, tmp_path / "b.pt")
-    resumed = train(fresh(), dataset, CONFIG, tmp_path / "b.pt", progress=False)
+    resumed = run(dataset, CONFIG, tmp_path / "b.pt")
     assert resumed["step"] == 24 and resumed["losses"] == whole["losses"]
     for key in whole["ema"]:
         torch.testing.assert_close(resumed["ema"][key], whole["ema"][key])
 
 
 def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):
-    train(fresh(), dataset, CONFIG, tmp_path / "c.pt", progress=False)
+    run(dataset, CONFIG, tmp_path / "c.pt")
     with pytest.raises(ArtifactMismatch, match="batch_size"):
-        train(fresh(), dataset, TrainConfig(**{**vars(CONFIG), "batch_size": 4}), tmp_path / "c.pt",
-              progress=False)
+        run(dataset, TrainConfig(**{**vars(CONFIG), "batch_size": 4}), tmp_path / "c.pt")
 
 
 def test_ensure_model_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):

@@ -13,7 +13,7 @@ from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from .artifacts import ArtifactMismatch, atomic_file, check_config, config_hash, dataset_config, ensure_dataset
 from .profiles import Profile
-from .train import TrainConfig, train
+from .train import TrainConfig, diffusion_loss, train, window_batches
 
 OBS_DIM, ACTION_DIM = 4, 2
 
@@ -51,7 +51,8 @@ def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool =
         stream = ensure_dataset(profile, maze, seed, progress=progress)
         dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
         diffusion = build_diffusion(config)
-        state = train(diffusion, dataset, train_config(profile, maze, seed), folder / "train.pt",
+        state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss,
+                      train_config(profile, maze, seed), folder / "train.pt",
                       meta={"model": config}, progress=progress)
         with atomic_file(final) as tmp:
             torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],

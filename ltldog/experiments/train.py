@@ -1,6 +1,7 @@
 """Training: one plain loop (nanoGPT-style) for every network, with EMA and resumable checkpoints.
 
-`train(diffusion, dataset, config, checkpoint)`: Adam at `lr(step)`, gradient accumulation,
+`train(model, draw, loss, config, checkpoint)`: `draw(rng, size)` returns a batch, `loss(model,
+batch, generator)` its scalar loss. Adam at `lr(step)`, gradient accumulation,
 an EMA copy (updated every `ema_every` steps from `ema_start`, a plain copy before, as
 Diffuser does), optional bf16 autocast on the CPU, and an atomic checkpoint every
 `checkpoint_every` steps; a run that finds its checkpoint resumes from it. One forward and
@@ -44,22 +45,30 @@ def lr_at(step: int, config: TrainConfig) -> float:
     return config.lr
 
 
-def _batch(dataset, rng: np.random.Generator, size: int, action_dim: int):
-    x0 = torch.from_numpy(dataset.batch(rng.integers(len(dataset), size=size)))
-    return x0, {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}
+def window_batches(dataset, action_dim: int):
+    """`draw` for a trajectory model: random windows and their start/goal conditioning."""
+    def draw(rng: np.random.Generator, size: int):
+        x0 = torch.from_numpy(dataset.batch(rng.integers(len(dataset), size=size)))
+        return x0, {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}
+    return draw
 
 
-def _loss(diffusion, x0, cond, gen, bf16: bool) -> torch.Tensor:
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-        return diffusion.loss(x0, cond, generator=gen)
+def diffusion_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tensor:
+    x0, cond = batch
+    return diffusion.loss(x0, cond, generator=generator)
 
 
-def train(diffusion: GaussianDiffusion, dataset, config: TrainConfig, checkpoint: Path, *,
+def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *,
           meta: dict | None = None, progress: bool = True) -> dict:
-    """Train in place; returns the final checkpoint dict (weights of model and EMA)."""
+    """Train `model` in place; returns the final checkpoint dict (weights of model and EMA)."""
     meta = {"train": asdict(config), **(meta or {})}
-    ema = copy.deepcopy(diffusion).requires_grad_(False)
-    opt = torch.optim.Adam(diffusion.parameters(), lr=config.lr)
+    ema = copy.deepcopy(model).requires_grad_(False)
+    opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+
+    def loss_of(batch, gen) -> torch.Tensor:
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+            return loss_fn(model, batch, gen)
+
     rng = np.random.default_rng(config.seed)
     gen = torch.Generator().manual_seed(config.seed)
     torch.manual_seed(config.seed)
@@ -69,19 +78,18 @@ def train(diffusion: GaussianDiffusion, dataset, config: TrainConfig, checkpoint
         diff = config_diff(state["meta"], meta)
         if diff:
             raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
-        diffusion.load_state_dict(state["model"])
+        model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])
         opt.load_state_dict(state["optimizer"])
         step, losses = state["step"], list(state["losses"])
         rng.bit_generator.state = state["numpy_rng"]
         gen.set_state(state["torch_rng"])
     else:  # fail fast: one forward and backward pass before the long loop
-        x0, cond = _batch(dataset, np.random.default_rng(0), 2, diffusion.action_dim)
-        _loss(diffusion, x0, cond, None, config.bf16).backward()
-        diffusion.zero_grad(set_to_none=True)
+        loss_of(draw(np.random.default_rng(0), 2), None).backward()
+        model.zero_grad(set_to_none=True)
 
     def state_dict() -> dict:
-        return {"model": diffusion.state_dict(), "ema": ema.state_dict(),
+        return {"model": model.state_dict(), "ema": ema.state_dict(),
                 "optimizer": opt.state_dict(), "step": step, "losses": losses, "meta": meta,
                 "numpy_rng": rng.bit_generator.state, "torch_rng": gen.get_state(),
                 "version": __version__}
@@ -93,8 +101,7 @@ def train(diffusion: GaussianDiffusion, dataset, config: TrainConfig, checkpoint
             group["lr"] = lr_at(step, config)
         total = 0.0
         for _ in range(config.grad_accum):
-            x0, cond = _batch(dataset, rng, config.batch_size, diffusion.action_dim)
-            loss = _loss(diffusion, x0, cond, gen, config.bf16) / config.grad_accum
+            loss = loss_of(draw(rng, config.batch_size), gen) / config.grad_accum
             loss.backward()
             total += loss.item()
         opt.step()
@@ -102,7 +109,7 @@ def train(diffusion: GaussianDiffusion, dataset, config: TrainConfig, checkpoint
         step += 1
         losses.append(total)
         if step % config.ema_every == 0:
-            _update_ema(ema, diffusion, 0.0 if step < config.ema_start else config.ema_decay)
+            _update_ema(ema, model, 0.0 if step < config.ema_start else config.ema_decay)
         bar.update(1)
         bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}")
         if step % config.checkpoint_every == 0 or step == config.steps:

@@ -111,3 +111,25 @@ def test_refine_raises_failing_values_and_keeps_endpoints():
     assert torch.equal(out[before > 0], plans[before > 0])  # satisfied plans untouched
     assert torch.equal(out[:, 0, 2:], cond[0]) and torch.equal(out[:, 15, 2:], cond[15])
     torch.testing.assert_close(out[..., 4:], plans[..., 4:])  # velocities as sampled
+
+
+class Echo(torch.nn.Module):
+    """A denoiser that returns its input: x0(x_t) = x_t, so moving x_t moves the plan."""
+
+    def forward(self, x, t):
+        return x
+
+
+def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
+    from ltldog.guidance import ClassifierGuide, RegressorGuide
+
+    d = GaussianDiffusion(Echo(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+    value = lambda x0: x0[:, 1:-1, 2].mean(1) - 0.3  # noqa: E731 (stay right on average)
+    cond = {0: torch.full((32, 4), -0.5), 15: torch.full((32, 4), -0.5)}
+    plain = sample(d, cond, generator=torch.Generator().manual_seed(3))
+    assert (value(plain) > 0).sum() <= 4
+    for guide in (RegressorGuide(lambda x, t: value(x), scale=2.0, t_stopgrad=0),
+                  ClassifierGuide(lambda x, t: value(x) / 0.05, scale=2.0, t_stopgrad=0)):
+        guided = sample(d, cond, guide, generator=torch.Generator().manual_seed(3))
+        assert (value(guided) > 0).sum() >= 24 and value(guided).mean() > value(plain).mean()
+        assert torch.equal(guided[:, 0, 2:], cond[0]) and torch.equal(guided[:, 15, 2:], cond[15])

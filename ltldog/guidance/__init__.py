@@ -1,6 +1,7 @@
 """One reverse-diffusion loop with pluggable guides."""
 from .posterior import PosteriorGuide
 from .refine import refine
-from .sample import sample, timesteps
+from .regressor import ClassifierGuide, RegressorGuide
+from .sample import Guide, sample, timesteps
 
-__all__ = ["PosteriorGuide", "refine", "sample", "timesteps"]
+__all__ = ["ClassifierGuide", "Guide", "PosteriorGuide", "RegressorGuide", "refine", "sample", "timesteps"]

@@ -22,12 +22,13 @@ from typing import Callable
 import torch
 
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
+from .sample import Guide
 
 ValueFn = Callable[[torch.Tensor], torch.Tensor]  # x0 (B, H, transition) -> (B,)
 
 
 @dataclass
-class PosteriorGuide:
+class PosteriorGuide(Guide):
     value_fn: ValueFn
     scale: float = 10.0
     n_guide_steps: int = 10
@@ -56,8 +57,8 @@ class PosteriorGuide:
         with torch.no_grad():
             return self.value_fn(self._x0(diffusion, x_s, t if self.check_step == "t" else s, cond)) <= 0
 
-    def __call__(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
-                 t: int, s: int, cond: Cond) -> torch.Tensor:
+    def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
+                   t: int, s: int, cond: Cond) -> torch.Tensor:
         if t < self.t_stopgrad:
             return x_s
         active = self._unsatisfied(diffusion, x_s, t, s, cond)

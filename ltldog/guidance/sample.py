@@ -1,18 +1,14 @@
 """The one reverse-diffusion loop every method uses.
 
 `sample(diffusion, cond, guide)` denoises a whole batch (e.g. 200 formulas x 10 trials, each
-element with its own start, goal and formula) from pure noise. At each step t -> s it
-predicts x0, takes the DDPM (or DDIM / respaced) step, re-applies the conditioning, then
-lets the guide move x_s. A guide is any callable
-
-    guide(diffusion, x_t, x_s, t, s, cond) -> x_s
-
-so unguided Diffuser, LTLDoG-S, LTLDoG-R, classifier guidance and SafeDiffuser differ only
-in that object.
+element with its own start, goal and formula) from pure noise. At each step t -> s the guide
+may move x_t (`before_step`; LTLDoG-R and classifier guidance act here, on the noisy
+trajectory), then the loop predicts x0, takes the DDPM (or DDIM / respaced) step and
+re-applies the conditioning, then the guide may move x_s (`after_step`; LTLDoG-S acts here,
+through the denoiser). Unguided Diffuser, LTLDoG-S, LTLDoG-R, classifier guidance and
+SafeDiffuser differ only in the guide object.
 """
 from __future__ import annotations
-
-from typing import Callable, Protocol
 
 import torch
 from tqdm.auto import tqdm
@@ -20,9 +16,16 @@ from tqdm.auto import tqdm
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
 
 
-class Guide(Protocol):
-    def __call__(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
-                 t: int, s: int, cond: Cond) -> torch.Tensor: ...
+class Guide:
+    """A guide's two hooks; the defaults leave the sample alone."""
+
+    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int,
+                    cond: Cond) -> torch.Tensor:
+        return x_t
+
+    def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
+                   t: int, s: int, cond: Cond) -> torch.Tensor:
+        return x_s
 
 
 def timesteps(n_timesteps: int, n_steps: int | None = None) -> list[int]:
@@ -35,7 +38,7 @@ def timesteps(n_timesteps: int, n_steps: int | None = None) -> list[int]:
     return sorted(set(grid), reverse=True)
 
 
-def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | Callable | None = None, *,
+def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None, *,
            n_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
            progress: bool = False) -> torch.Tensor:
     """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim))."""
@@ -47,11 +50,13 @@ def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | Callable | N
     steps = timesteps(diffusion.n_timesteps, n_steps)
     for i, t in enumerate(tqdm(steps, desc="reverse diffusion", disable=not progress)):
         s = steps[i + 1] if i + 1 < len(steps) else -1
+        if guide is not None:
+            x = guide.before_step(diffusion, x, t, cond).detach()
         with torch.no_grad():
             x0 = diffusion.predict_x0(x, torch.full((B,), t, device=device, dtype=torch.long))
             x_s = diffusion.step(x, x0, t, s, eta=eta, generator=generator)
             x_s = apply_conditioning(x_s, cond, diffusion.action_dim)
         if guide is not None:
-            x_s = guide(diffusion, x, x_s, t, s, cond).detach()
+            x_s = guide.after_step(diffusion, x, x_s, t, s, cond).detach()
         x = x_s
     return x

@@ -43,6 +43,10 @@ class Profile:
     guide_scale: float = 10.0
     guide_steps: int = 10
     guide_t_stopgrad: int = 2
+    # LTLDoG-R value model: windows with targets (the authors: all), training steps
+    regressor_windows: int = 10**9
+    regressor_train_steps: dict[str, int] = field(
+        default_factory=lambda: {"umaze": 125_000, "medium": 125_000, "large": 125_000})
     # Evaluation sizes: random starts for unguided checks, formulas and trials per formula.
     eval_starts: int = 100
     eval_formulas: int = 200
@@ -67,7 +71,8 @@ PROFILES = {
         horizon={"umaze": 64, "medium": 64, "large": 64}, stride=4, dim=8, dim_mults=(1, 2),
         n_diffusion_steps=8, train_steps={"umaze": 20, "medium": 20, "large": 20},
         batch_size=8, grad_accum=1, ema_start=0, checkpoint_every=10,
-        eval_starts=8, eval_formulas=20, eval_trials=2),
+        eval_starts=8, eval_formulas=20, eval_trials=2, regressor_windows=256,
+        regressor_train_steps={"umaze": 10, "medium": 10, "large": 10}),
     # Data: all three paper-size streams take about 6.5 minutes on one core
     # (benchmarks/README.md), a small part of the 2-hour budget, so laptop keeps them.
     # Planner: the paper's horizons at stride 4, a smaller U-Net, 64 diffusion steps,
@@ -75,7 +80,8 @@ PROFILES = {
     "laptop": Profile(
         "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=64,
         train_steps={"umaze": 8000, "medium": 7000, "large": 6000}, batch_size=64,
-        grad_accum=1, ema_start=500, checkpoint_every=500, bf16=True),
+        grad_accum=1, ema_start=500, checkpoint_every=500, bf16=True,
+        regressor_windows=50_000, regressor_train_steps={"umaze": 4000, "medium": 4000, "large": 4000}),
     "paper": Profile("paper"),
 }
 

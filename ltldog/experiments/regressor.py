@@ -1,0 +1,161 @@
+"""LTLDoG-R's value model: targets, training through the cache, and the guide's value function.
+
+Targets are `ltldog.ltl.evaluate` values (semantics "ltlf", temperature 1e-3: near-hard) of
+clean dataset windows for each training formula, computed once per (windows, formulas) and
+cached. The model reads x_t = q(x_t | x_0) at a uniform random step with start and goal
+re-applied and regresses the target (MSE), or, as the Table VI ablation, classifies its sign
+(logistic loss).
+"""
+from __future__ import annotations
+
+import json
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from .. import __version__
+from ..data.windows import ACTION_DIM, WindowDataset
+from ..envs import maze2d
+from ..ltl import Formula, batch_graphs, evaluate, vocabulary
+from ..models.diffusion import apply_conditioning
+from ..models.helpers import cosine_beta_schedule, extract
+from ..models.regressor import ValueNet
+from ..paths import artifacts
+from .artifacts import atomic_file, check_config, config_hash, ensure_dataset
+from .profiles import Profile
+from .train import TrainConfig, train
+
+
+def window_subset(dataset: WindowDataset, n: int) -> np.ndarray:
+    """Indices of n windows spread evenly over the dataset (all if it has fewer)."""
+    return np.unique(np.linspace(0, len(dataset) - 1, min(n, len(dataset))).round().astype(int))
+
+
+def compute_targets(dataset: WindowDataset, maze, formulas: Sequence[Formula], index: np.ndarray,
+                    *, semantics: str = "ltlf", temperature: float = 1e-3, chunk: int = 4096,
+                    progress: bool = True) -> np.ndarray:
+    """(len(index), len(formulas)) float32 formula values of the clean windows `index`."""
+    props = list(maze.regions)
+    out = np.empty((len(index), len(formulas)), dtype=np.float32)
+    for lo in tqdm(range(0, len(index), chunk), desc="value targets", disable=not progress):
+        rows = index[lo : lo + chunk]
+        xy = dataset.normalizer.unnormalize(dataset.batch(rows))[..., ACTION_DIM : ACTION_DIM + 2]
+        labels = maze.label(torch.as_tensor(xy, dtype=torch.float32))
+        with torch.no_grad():
+            for k, f in enumerate(formulas):
+                out[lo : lo + len(rows), k] = evaluate(f, labels, props, temperature=temperature,
+                                                       semantics=semantics).numpy()
+    return out
+
+
+class ValueModel(nn.Module):
+    """A ValueNet with the planner's noise schedule; `kind` "regressor" or "classifier"."""
+
+    def __init__(self, net: ValueNet, *, n_timesteps: int, kind: str = "regressor") -> None:
+        super().__init__()
+        if kind not in ("regressor", "classifier"):
+            raise ValueError(f"kind must be 'regressor' or 'classifier', got {kind!r}")
+        self.net, self.kind, self.n_timesteps = net, kind, n_timesteps
+        abar = torch.cumprod(1 - cosine_beta_schedule(n_timesteps), dim=0)
+        self.register_buffer("sqrt_alphas_cumprod", abar.sqrt())
+        self.register_buffer("sqrt_one_minus_alphas_cumprod", (1 - abar).sqrt())
+
+    def loss(self, batch, generator=None) -> torch.Tensor:
+        x0, cond, graph, formula, target = batch
+        t = torch.randint(0, self.n_timesteps, (x0.shape[0],), generator=generator)
+        noise = torch.randn(x0.shape, generator=generator)
+        x_t = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
+               + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+        x_t = apply_conditioning(x_t, cond, ACTION_DIM)
+        pred = self.net(x_t, t, self.net.formula(graph)[formula])
+        if self.kind == "classifier":
+            return F.binary_cross_entropy_with_logits(pred, (target > 0).float())
+        return F.mse_loss(pred, target)
+
+
+def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int,
+                     kind: str) -> dict:
+    return {"kind": f"ltldog-r-{kind}", "maze": maze, "knots": profile.knots(maze),
+            "stride": profile.stride, "dim": profile.dim, "dim_mults": list(profile.dim_mults),
+            "n_diffusion_steps": profile.n_diffusion_steps, "windows": profile.regressor_windows,
+            "formulas": [str(f) for f in formulas], "targets": "ltlf@1e-3", "seed": seed,
+            "data_steps": profile.steps_for(maze), "data_noise": profile.data_noise}
+
+
+def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
+                     kind: str = "regressor", progress: bool = True) -> ValueModel:
+    """The trained (EMA) value model for the training `formulas`, built through the cache."""
+    config = regressor_config(profile, maze, formulas, seed, kind)
+    folder = artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}"
+    final = folder / "model.pt"
+    net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(maze2d.make(maze).regions))),
+                   dim=profile.dim, dim_mults=profile.dim_mults)
+    model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
+    if final.exists():
+        state = torch.load(final, weights_only=True)
+        check_config(json.loads(json.dumps(state["config"])), json.loads(json.dumps(config)), final)
+        model.load_state_dict(state["ema"])
+        return model.eval()
+    world = maze2d.make(maze)
+    windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,
+                            profile.knots(maze), profile.stride)
+    index = window_subset(windows, profile.regressor_windows)
+    targets_path = folder / "targets.npy"
+    if targets_path.exists():
+        targets = np.load(targets_path)
+    else:
+        targets = compute_targets(windows, world, formulas, index, progress=progress)
+        with atomic_file(targets_path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.save(fh, targets)
+    graph = batch_graphs(list(formulas), list(world.regions))
+
+    def draw(rng: np.random.Generator, size: int):
+        w = rng.integers(len(index), size=size)
+        k = rng.integers(len(formulas), size=size)
+        x0 = torch.from_numpy(windows.batch(index[w]))
+        cond = {0: x0[:, 0, ACTION_DIM:], x0.shape[1] - 1: x0[:, -1, ACTION_DIM:]}
+        return x0, cond, graph, torch.from_numpy(k), torch.from_numpy(targets[w, k])
+
+    tc = TrainConfig(steps=profile.regressor_train_steps[maze], batch_size=profile.batch_size,
+                     lr=profile.lr, ema_start=profile.ema_start,
+                     checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
+    state = train(model, draw, lambda m, batch, gen: m.loss(batch, gen), tc, folder / "train.pt",
+                  meta={"model": config}, progress=progress)
+    with atomic_file(final) as tmp:
+        torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
+                    "version": __version__}, tmp)
+    model.load_state_dict(state["ema"])
+    return model.eval()
+
+
+def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
+    """`value_fn(x_t, t)` for RegressorGuide / ClassifierGuide, one formula per batch row."""
+    unique = list(dict.fromkeys(formulas))
+    position = {f: k for k, f in enumerate(unique)}
+    row = torch.tensor([position[f] for f in formulas])
+    with torch.no_grad():
+        embedding = model.net.formula(batch_graphs(unique, list(props)))[row]
+
+    def value(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        return model.net(x_t, t, embedding)
+
+    return value
+
+
+def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], **guide_kwargs):
+    """`guide(index)` factory (see `maze_planning.plan`): LTLDoG-R, or classifier guidance
+    when the model is a classifier, for per-row formulas."""
+    from ..guidance import ClassifierGuide, RegressorGuide
+
+    cls = ClassifierGuide if model.kind == "classifier" else RegressorGuide
+    props = list(maze.regions)
+
+    def make(index: np.ndarray):
+        return cls(noisy_value_fn(model, [formulas[i] for i in index], props), **guide_kwargs)
+
+    return make

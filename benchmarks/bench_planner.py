@@ -46,7 +46,7 @@ def sample_seconds(profile, maze: str, batch: int, guided: bool, reverse_steps: 
     config = model_config(profile, maze, 0)
     d = build_diffusion(config).eval()
     cond = {0: torch.zeros(batch, 4), config["knots"] - 1: torch.zeros(batch, 4)}
-    never = lambda x0: x0[:, :, 2].mean(1) - 10.0  # noqa: E731 (never positive: worst case)
+    never = lambda x0, rows: x0[:, :, 2].mean(1) - 10.0  # noqa: E731 (never positive: worst case)
     guide = PosteriorGuide(never, scale=1e-3, t_stopgrad=0) if guided else None
     start = time.perf_counter()
     sample(d, cond, guide, n_steps=reverse_steps)  # a few evenly spaced steps, same cost each

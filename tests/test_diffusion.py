@@ -66,7 +66,7 @@ def test_sampling_holds_start_and_goal_exactly(n_steps, eta):
     assert torch.equal(plans, again)
 
 
-def toy_value(x0):
+def toy_value(x0, rows=None):
     """Reach x >= 0.95 at some step (soft max over time): an LTLf 'F p' by hand."""
     return torch.logsumexp((x0[:, :, 2] - 0.95) / 1e-2, dim=1) * 1e-2
 
@@ -86,7 +86,7 @@ def test_posterior_guide_raises_the_value_on_a_toy_problem():
 def test_posterior_guide_leaves_satisfied_plans_alone():
     d = tiny(T=6)
     cond = {0: torch.zeros(4, 4), 15: torch.zeros(4, 4)}
-    always_true = lambda x0: torch.ones(x0.shape[0])  # noqa: E731
+    always_true = lambda x0, rows: torch.ones(x0.shape[0])  # noqa: E731
     g = torch.Generator().manual_seed(0)
     plain = sample(d, cond, generator=torch.Generator().manual_seed(0))
     guided = sample(d, cond, PosteriorGuide(always_true, t_stopgrad=0), generator=g)
@@ -133,3 +133,18 @@ def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
         guided = sample(d, cond, guide, generator=torch.Generator().manual_seed(3))
         assert (value(guided) > 0).sum() >= 24 and value(guided).mean() > value(plain).mean()
         assert torch.equal(guided[:, 0, 2:], cond[0]) and torch.equal(guided[:, 15, 2:], cond[15])
+
+
+def test_posterior_guide_treats_batch_elements_independently():
+    d = tiny(T=10)
+    g = torch.Generator().manual_seed(4)
+    x_t, x_s = torch.randn(6, 16, 6, generator=g), torch.randn(6, 16, 6, generator=g)
+    cond = {0: torch.full((6, 4), -0.5), 15: torch.full((6, 4), -0.5)}
+    guide = PosteriorGuide(toy_value, scale=0.5, t_stopgrad=0, recompute=True)
+    with torch.no_grad():
+        batched = guide.after_step(d, x_t, x_s, 5, 4, cond)
+        single = torch.cat([guide.after_step(d, x_t[i:i + 1], x_s[i:i + 1], 5, 4,
+                                             {k: v[i:i + 1] for k, v in cond.items()})
+                            for i in range(6)])
+    torch.testing.assert_close(batched, single, rtol=1e-4, atol=1e-5)
+    assert not torch.equal(batched, x_s)

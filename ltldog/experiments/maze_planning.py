@@ -43,11 +43,16 @@ def world_plans(x: torch.Tensor, normalizer: LimitsNormalizer) -> np.ndarray:
 
 def formula_value(maze: Maze, normalizer: LimitsNormalizer, formulas: Formula | Sequence[Formula],
                   *, temperature: float = 1e-3, semantics: str = "ltlf"):
-    """x0 (B, H, 6) normalised -> (B,) soft formula value of the planned positions."""
+    """`value(x0, rows=None)`: x0 (n, H, 6) normalised -> (n,) soft formula value of the planned
+    positions; `rows` picks each row's formula when `formulas` has one per batch element."""
     props = list(maze.regions)
+    per_row = not isinstance(formulas, Formula)
 
-    def value(x0: torch.Tensor) -> torch.Tensor:
-        return evaluate(formulas, maze.label(world_positions(x0, normalizer)), props,
+    def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
+        chosen = formulas
+        if per_row and rows is not None:
+            chosen = [formulas[i] for i in rows.tolist()]
+        return evaluate(chosen, maze.label(world_positions(x0, normalizer)), props,
                         temperature=temperature, semantics=semantics)
 
     return value

@@ -24,7 +24,9 @@ import torch
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
 from .sample import Guide
 
-ValueFn = Callable[[torch.Tensor], torch.Tensor]  # x0 (B, H, transition) -> (B,)
+# value_fn(x0, rows): x0 (n, H, transition) holds batch rows `rows` (n,) -> (n,) values; the
+# rows let a value function with one formula per batch element pick the right formulas.
+ValueFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 @dataclass
@@ -46,31 +48,38 @@ class PosteriorGuide(Guide):
         t = torch.full((x.shape[0],), step, device=x.device, dtype=torch.long)
         return apply_conditioning(diffusion.predict_x0(x, t), cond, diffusion.action_dim)
 
-    def _grad(self, diffusion, x: torch.Tensor, step: int, cond: Cond) -> torch.Tensor:
+    def _grad(self, diffusion, x: torch.Tensor, step: int, cond: Cond, rows) -> torch.Tensor:
         with torch.enable_grad():
             x = x.detach().requires_grad_(True)
-            value = self.value_fn(self._x0(diffusion, x, step, cond))
+            value = self.value_fn(self._x0(diffusion, x, step, cond), rows)
             (grad,) = torch.autograd.grad(value.sum(), x)
         return grad
 
-    def _unsatisfied(self, diffusion, x_s: torch.Tensor, t: int, s: int, cond: Cond) -> torch.Tensor:
+    def _unsatisfied(self, diffusion, x_s: torch.Tensor, t: int, s: int, cond: Cond, rows) -> torch.Tensor:
+        step = t if self.check_step == "t" else s
         with torch.no_grad():
-            return self.value_fn(self._x0(diffusion, x_s, t if self.check_step == "t" else s, cond)) <= 0
+            return self.value_fn(self._x0(diffusion, x_s, step, cond), rows) <= 0
 
     def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
                    t: int, s: int, cond: Cond) -> torch.Tensor:
+        """Work only on the still-unsatisfied rows: elements are independent, and each
+        satisfied one drops out of the remaining forward and backward passes."""
         if t < self.t_stopgrad:
             return x_s
-        active = self._unsatisfied(diffusion, x_s, t, s, cond)
-        if not active.any():
+        rows = torch.arange(x_s.shape[0], device=x_s.device)
+        rows = rows[self._unsatisfied(diffusion, x_s, t, s, cond, rows)]
+        if len(rows) == 0:
             return x_s
-        grad = self._grad(diffusion, x_t, t, cond)
+        x_s = x_s.clone()
+        sub = {k: v[rows] for k, v in cond.items()}
+        grad = self._grad(diffusion, x_t[rows], t, sub, rows)
         for _ in range(self.n_guide_steps):
-            x_s = apply_conditioning(x_s + self.scale * grad * active[:, None, None], cond,
-                                     diffusion.action_dim)
-            active = active & self._unsatisfied(diffusion, x_s, t, s, cond)
-            if not active.any():
+            moved = apply_conditioning(x_s[rows] + self.scale * grad, sub, diffusion.action_dim)
+            x_s[rows] = moved
+            still = self._unsatisfied(diffusion, moved, t, s, sub, rows)
+            if not still.any():
                 break
+            rows, grad, sub = rows[still], grad[still], {k: v[still] for k, v in sub.items()}
             if self.recompute:
-                grad = self._grad(diffusion, x_s, s, cond)
+                grad = self._grad(diffusion, x_s[rows], s, sub, rows)
         return x_s

@@ -15,12 +15,14 @@ from ..models.diffusion import Cond, apply_conditioning
 
 def refine(x0: torch.Tensor, value_fn, cond: Cond, *, action_dim: int, max_step: float,
            steps: int = 30, lr: float = 0.02, penalty: float = 100.0) -> torch.Tensor:
-    """Refined copy of normalised plans x0 (B, H, transition); satisfied plans are untouched."""
+    """Refined copy of normalised plans x0 (B, H, transition); satisfied plans are untouched.
+    `value_fn(x, rows)` as for `PosteriorGuide`."""
     pos = slice(action_dim, action_dim + 2)
     with torch.no_grad():
-        todo = value_fn(x0) <= 0
+        todo = value_fn(x0, torch.arange(x0.shape[0])) <= 0
     if not todo.any():
         return x0
+    rows = torch.nonzero(todo).squeeze(1)
     x = x0[todo].clone()
     sub_cond = {k: v[todo] for k, v in cond.items()}
     p = x[..., pos].clone().requires_grad_(True)
@@ -29,7 +31,7 @@ def refine(x0: torch.Tensor, value_fn, cond: Cond, *, action_dim: int, max_step:
         plan = apply_conditioning(torch.cat([x[..., :action_dim], p, x[..., action_dim + 2:]], -1),
                                   sub_cond, action_dim)
         step = (plan[:, 1:, pos] - plan[:, :-1, pos]).norm(dim=-1)
-        loss = -value_fn(plan).sum() + penalty * torch.relu(step - max_step).pow(2).sum()
+        loss = -value_fn(plan, rows).sum() + penalty * torch.relu(step - max_step).pow(2).sum()
         opt.zero_grad()
         loss.backward()
         opt.step()

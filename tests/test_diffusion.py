@@ -136,15 +136,17 @@ def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
 
 
 def test_posterior_guide_treats_batch_elements_independently():
-    d = tiny(T=10)
+    d = tiny(T=10).double()  # float64, so batched and single convolutions agree to rounding
     g = torch.Generator().manual_seed(4)
-    x_t, x_s = torch.randn(6, 16, 6, generator=g), torch.randn(6, 16, 6, generator=g)
-    cond = {0: torch.full((6, 4), -0.5), 15: torch.full((6, 4), -0.5)}
+    x_t = torch.randn(6, 16, 6, generator=g, dtype=torch.float64)
+    x_s = torch.randn(6, 16, 6, generator=g, dtype=torch.float64)
+    cond = {0: torch.full((6, 4), -0.5, dtype=torch.float64),
+            15: torch.full((6, 4), -0.5, dtype=torch.float64)}
     guide = PosteriorGuide(toy_value, scale=0.5, t_stopgrad=0, recompute=True)
     with torch.no_grad():
         batched = guide.after_step(d, x_t, x_s, 5, 4, cond)
         single = torch.cat([guide.after_step(d, x_t[i:i + 1], x_s[i:i + 1], 5, 4,
                                              {k: v[i:i + 1] for k, v in cond.items()})
                             for i in range(6)])
-    torch.testing.assert_close(batched, single, rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(batched, single, rtol=1e-9, atol=1e-9)
     assert not torch.equal(batched, x_s)

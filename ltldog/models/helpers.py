@@ -20,8 +20,9 @@ class SinusoidalPosEmb(nn.Module):
 
     def forward(self, t: torch.Tensor) -> torch.Tensor:
         half = self.dim // 2
-        freqs = torch.exp(-math.log(10000) * torch.arange(half, device=t.device) / (half - 1))
-        args = t.float()[:, None] * freqs[None]  # (B, half)
+        dtype = t.dtype if t.is_floating_point() else torch.get_default_dtype()
+        freqs = torch.exp(-math.log(10000) * torch.arange(half, device=t.device, dtype=dtype) / (half - 1))
+        args = t.to(dtype)[:, None] * freqs[None]  # (B, half)
         return torch.cat([args.sin(), args.cos()], dim=-1)  # (B, dim)
 
 

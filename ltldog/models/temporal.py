@@ -59,7 +59,7 @@ class TemporalUnet(nn.Module):
         if x.shape[1] % (2 ** self.n_downsamples):
             raise ValueError(f"horizon {x.shape[1]} must be divisible by {2 ** self.n_downsamples}")
         x = x.transpose(1, 2)  # (B, transition, H)
-        t_emb = self.time_mlp(t)  # (B, dim)
+        t_emb = self.time_mlp(t.to(x.dtype))  # (B, dim)
         skips = []
         for block1, block2, down in self.downs:
             x = block2(block1(x, t_emb), t_emb)

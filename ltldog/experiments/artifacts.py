@@ -49,6 +49,18 @@ def check_config(stored: dict, wanted: dict, where: Path) -> None:
             "delete it or point LTLDOG_ARTIFACTS elsewhere to rebuild")
 
 
+def load_checkpoint(path: Path, config: dict | None = None) -> dict:
+    """A saved model dict (loaded with weights_only=True), refused if `config` is given and
+    differs from its stored config (compared as JSON, so tuples and lists are alike)."""
+    import torch
+
+    state = torch.load(path, weights_only=True)
+    if config is not None:
+        canonical = lambda c: json.loads(json.dumps(c))  # noqa: E731
+        check_config(canonical(state["config"]), canonical(config), path)
+    return state
+
+
 @contextlib.contextmanager
 def atomic_file(final: Path) -> Iterator[Path]:
     """Yield a temporary sibling of file `final`; on success rename it onto `final`."""

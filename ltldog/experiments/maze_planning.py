@@ -10,8 +10,10 @@ from typing import Sequence
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
 from ..data.windows import ACTION_DIM, LimitsNormalizer
+from ..envs.control import rollout
 from ..envs.maze2d import Maze
 from ..guidance import PosteriorGuide, refine, sample
 from ..ltl import Formula, check, evaluate
@@ -155,10 +157,6 @@ def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: in
     A plan of knots `stride` raw steps apart is linearly interpolated to raw steps first
     (C1 aims at the next raw-step waypoint).
     """
-    from tqdm.auto import tqdm
-
-    from ..envs.control import rollout
-
     if stride > 1:
         plans = upsample_plans(plans, stride)
     env = maze.env()

@@ -1,8 +1,6 @@
 """The Diffuser planner of a profile: building it, training it through the cache, loading it."""
 from __future__ import annotations
 
-import json
-
 import torch
 
 from .. import __version__
@@ -11,7 +9,8 @@ from ..envs import maze2d
 from ..models.diffusion import GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
-from .artifacts import ArtifactMismatch, atomic_file, check_config, config_hash, dataset_config, ensure_dataset
+from .artifacts import (
+    ArtifactMismatch, atomic_file, config_hash, dataset_config, ensure_dataset, load_checkpoint)
 from .profiles import Profile
 from .train import TrainConfig, diffusion_loss, train, window_batches
 
@@ -63,9 +62,7 @@ def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool =
 
 def load_model(path, config: dict | None = None):
     """Load `model.pt`; refuse it if `config` is given and differs from the stored one."""
-    state = torch.load(path, weights_only=True)
-    if config is not None:
-        check_config(json.loads(json.dumps(state["config"])), json.loads(json.dumps(config)), path)
+    state = load_checkpoint(path, config)
     diffusion = build_diffusion(state["config"])
     diffusion.load_state_dict(state["ema"])
     return diffusion.eval(), LimitsNormalizer.from_state_dict(state["normalizer"])

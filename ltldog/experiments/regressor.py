@@ -8,7 +8,6 @@ re-applied and regresses the target (MSE), or, as the Table VI ablation, classif
 """
 from __future__ import annotations
 
-import json
 from typing import Sequence
 
 import numpy as np
@@ -25,7 +24,7 @@ from ..models.diffusion import apply_conditioning
 from ..models.helpers import cosine_beta_schedule, extract
 from ..models.regressor import ValueNet
 from ..paths import artifacts
-from .artifacts import atomic_file, check_config, config_hash, ensure_dataset
+from .artifacts import atomic_file, config_hash, ensure_dataset, load_checkpoint
 from .profiles import Profile
 from .train import TrainConfig, train
 
@@ -96,9 +95,7 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
                    dim=profile.dim, dim_mults=profile.dim_mults)
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
     if final.exists():
-        state = torch.load(final, weights_only=True)
-        check_config(json.loads(json.dumps(state["config"])), json.loads(json.dumps(config)), final)
-        model.load_state_dict(state["ema"])
+        model.load_state_dict(load_checkpoint(final, config)["ema"])
         return model.eval()
     world = maze2d.make(maze)
     windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,

@@ -37,6 +37,7 @@ from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.planner import ensure_model
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.trials import group_rows, repeat_trials, trial_metrics
 from ltldog.ltl import formula_set
 from ltldog.paths import FIGURES, RESULTS
 
@@ -57,13 +58,11 @@ for name in maze2d.NAMES:
     tic = time.perf_counter()
     plans = mp.plan(diffusion, normalizer, maze, starts, n_steps=P.sampling_steps, seed=seed)
     seconds = time.perf_counter() - tic
-    for metric, hits in (("goal_reached", mp.reaches_goal(maze, plans)),
-                         ("wall_cross", mp.crosses_wall(maze, plans))):
-        rows.append(dict(env=name, method="diffuser", formulas="-", metric=metric,
-                         mean=100 * hits.mean(), std=0.0, n_groups=1, n_plans=len(plans),
-                         seconds=seconds))
-    print(f"{name}: goal {100 * mp.reaches_goal(maze, plans).mean():.0f}%, "
-          f"wall {100 * mp.crosses_wall(maze, plans).mean():.0f}%, {seconds:.1f} s")
+    metrics = trial_metrics(maze, plans, None, controller=None)
+    rows += [dict(r, n_plans=len(plans), seconds=seconds) for r in group_rows(
+        metrics, np.zeros(len(plans)), env=name, method="diffuser", formulas="-")]
+    print(f"{name}: goal {100 * metrics['goal_reached'].mean():.0f}%, "
+          f"wall {100 * metrics['wall_cross'].mean():.0f}%, {seconds:.1f} s")
 
 # %% [markdown]
 # ## 2. U-Maze: Diffuser vs LTLDoG-S over the formula set
@@ -78,7 +77,7 @@ maze = maze2d.make("umaze")
 diffusion, normalizer = ensure_model(P, "umaze", seed)
 props = list(maze.regions)
 formulas = formula_set("Until_1_2_1_1", props, n_formulas, seed=seed)
-per_plan = [f for f in formulas for _ in range(n_trials)]
+per_plan, group = repeat_trials(formulas, n_trials)
 starts = mp.random_starts(maze, len(per_plan), seed=seed + 2)
 methods = {
     "diffuser": None,
@@ -88,7 +87,6 @@ methods = {
 }
 windows = WindowDataset(ensure_dataset(P, "umaze", seed), maze, P.knots("umaze"), P.stride)
 refiner = mp.refiners(maze, normalizer, per_plan, max_step=mp.max_knot_step(windows))
-trial = np.tile(np.arange(n_trials), n_formulas)
 runs = [(m, g, None) for m, g in methods.items()] + [
     ("ltldog_s_refine", methods["ltldog_s"], refiner)]
 for method, guide, refine_with in runs:
@@ -96,23 +94,11 @@ for method, guide, refine_with in runs:
     plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refine_with,
                     n_steps=P.sampling_steps, seed=seed)
     seconds = time.perf_counter() - tic
-    sat = mp.satisfaction(maze, plans, per_plan)
-    executed = mp.execute(maze, plans, "C1", stride=P.stride)
-    rolled = mp.satisfaction(maze, np.stack([r.states for r in executed]), per_plan)
-    per_metric = {"planning_sat": sat["exact"], "planning_sat_dtl": sat["dtl"],
-                  "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],
-                  "wall_cross": mp.crosses_wall(maze, plans),
-                  "reward": np.array([r.total_reward for r in executed])}
-    for metric, hits in per_metric.items():
-        unit = 1 if metric == "reward" else 100  # rates in percent, reward as summed
-        groups = [unit * hits[trial == k].mean() for k in range(n_trials)]  # one trial per formula
-        rows.append(dict(env="umaze", method=method, formulas="all", metric=metric,
-                         mean=float(np.mean(groups)), std=float(np.std(groups)),
-                         n_groups=n_trials, n_plans=len(plans), seconds=seconds))
-    print(f"{method}: planning exact {100 * sat['exact'].mean():.1f}%, dtl "
-          f"{100 * sat['dtl'].mean():.1f}%; rollout exact {100 * rolled['exact'].mean():.1f}%, dtl "
-          f"{100 * rolled['dtl'].mean():.1f}%; wall {100 * per_metric['wall_cross'].mean():.1f}%; "
-          f"sampling {seconds:.0f} s")
+    metrics = trial_metrics(maze, plans, per_plan, controller="C1", stride=P.stride)
+    rows += [dict(r, n_plans=len(plans), seconds=seconds) for r in group_rows(
+        metrics, group, env="umaze", method=method, formulas="all")]
+    print(f"{method}: " + ", ".join(f"{k} {100 * v.mean():.1f}%" for k, v in metrics.items()
+                                    if v.dtype == bool) + f"; sampling {seconds:.0f} s")
 
 # %%
 table = pd.DataFrame(rows)

@@ -8,7 +8,7 @@ from ltldog.envs import maze2d
 from ltldog.experiments.artifacts import ArtifactMismatch
 from ltldog.experiments.planner import ensure_model, load_model
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.train import TrainConfig, diffusion_loss, train, window_batches
+from ltldog.experiments.train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
 from ltldog.models.diffusion import GaussianDiffusion
 from ltldog.models.temporal import TemporalUnet
 
@@ -43,6 +43,26 @@ def test_resumed_training_equals_an_uninterrupted_run(dataset, tmp_path):
     assert resumed["step"] == 24 and resumed["losses"] == whole["losses"]
     for key in whole["ema"]:
         torch.testing.assert_close(resumed["ema"][key], whole["ema"][key])
+
+
+def test_a_longer_run_goes_on_from_a_shorter_one(dataset, tmp_path):
+    whole = run(dataset, CONFIG, tmp_path / "whole" / "train.pt")
+    short = TrainConfig(**{**vars(CONFIG), "steps": 16})
+    run(dataset, short, tmp_path / "short" / "train.pt")
+    other = TrainConfig(**{**vars(CONFIG), "steps": 8, "lr": 1e-3})
+    run(dataset, other, tmp_path / "other" / "train.pt")
+    meta = {"train": vars(CONFIG)}
+    found = shorter_run([tmp_path / "other", tmp_path / "short", tmp_path / "none"], meta, 24)
+    assert found == tmp_path / "short" / "train.pt"
+    assert shorter_run([tmp_path / "short"], meta, 12) is None  # longer than asked
+    longer = train(fresh(), window_batches(dataset, 2), diffusion_loss, CONFIG,
+                   tmp_path / "long" / "train.pt", progress=False, extend=found)
+    assert longer["losses"] == whole["losses"]
+    for key in whole["ema"]:
+        torch.testing.assert_close(longer["ema"][key], whole["ema"][key])
+    with pytest.raises(ArtifactMismatch, match="shorter run"):
+        train(fresh(), window_batches(dataset, 2), diffusion_loss, CONFIG, tmp_path / "x" / "train.pt",
+              progress=False, extend=tmp_path / "other" / "train.pt")
 
 
 def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):

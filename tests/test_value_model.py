@@ -8,11 +8,20 @@ from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.regressor import (
-    compute_targets, ensure_regressor, learned_guides, noisy_value_fn, window_subset)
+    VALIDATION_PART, compute_targets, ensure_regressor, learned_guides, noisy_value_fn, validate,
+    window_subset)
 from ltldog.ltl import check, formula_set
 
 UMAZE = maze2d.make("umaze")
 PROPS = list(UMAZE.regions)
+
+
+def test_window_parts_are_disjoint_and_spread():
+    windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, 32, 4)
+    train = window_subset(windows, 100, (0.0, 0.9))
+    held = window_subset(windows, 100, (0.9, 1.0))
+    assert len(train) == 100 and len(held) == 100 and train.max() < held.min()
+    assert held.max() == len(windows) - 1 and train.min() == 0
 
 
 def test_targets_match_the_exact_checker_in_sign():
@@ -49,4 +58,53 @@ def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkey
     (grad,) = torch.autograd.grad(y.sum(), x)
     assert y.shape == (10,) and torch.isfinite(grad).all()
     guide = learned_guides(model, UMAZE, rows)(np.arange(10))
+    windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, profile.knots("umaze"), 4)
+    report = validate(model, windows, UMAZE, formulas, window_subset(windows, 20, VALIDATION_PART), [0, 5])
+    assert [r["t"] for r in report] == [0, 5] and all(0 <= r["sign_accuracy"] <= 1 for r in report)
+    assert all(r["n"] == 20 * 6 for r in report) and (("mse" in report[0]) == (kind == "regressor"))
     assert type(guide).__name__ == ("ClassifierGuide" if kind == "classifier" else "RegressorGuide")
+
+
+def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
+    """Train a small value model on random walks to predict a toy value of the clean walk
+    (its mean x between the endpoints, minus 0.3) from the noisy walk, then guide with it a
+    sampler whose denoiser returns its input: the true value of the plans rises."""
+    from ltldog.experiments.regressor import ValueModel
+    from ltldog.experiments.train import TrainConfig, train
+    from ltldog.guidance import RegressorGuide, sample
+    from ltldog.ltl import batch_graphs, parse, vocabulary
+    from ltldog.models.diffusion import GaussianDiffusion
+    from ltldog.models.regressor import ValueNet
+
+    H, T = 16, 10
+    true_value = lambda x: x[:, 1:-1, 2].mean(1) - 0.3  # noqa: E731
+    graph = batch_graphs([parse("F p0")], ["p0"])
+    torch.manual_seed(0)
+    net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(["p0"])), dim=8, dim_mults=(1, 2))
+    model = ValueModel(net, n_timesteps=T)
+
+    def draw(rng, size):
+        walk = np.cumsum(rng.normal(0, 0.15, (size, H, 6)), 1) + rng.uniform(-1, 0.6, (size, 1, 6))
+        x0 = torch.from_numpy(np.clip(walk, -1, 1).astype(np.float32))
+        return x0, {0: x0[:, 0, 2:], H - 1: x0[:, -1, 2:]}, graph, torch.zeros(size, dtype=torch.long), true_value(x0)
+
+    state = train(model, draw, lambda m, b, g: m.loss(b, g),
+                  TrainConfig(steps=200, batch_size=64, lr=2e-3, ema_start=10**9, checkpoint_every=10**9),
+                  tmp_path / "train.pt", progress=False)
+    model.load_state_dict(state["model"])
+    embedding = net.formula(graph).detach().expand(32, -1)
+    diffusion = GaussianDiffusion(Echo(), horizon=H, observation_dim=4, action_dim=2, n_timesteps=T)
+    cond = {0: torch.full((32, 4), -0.5), H - 1: torch.full((32, 4), -0.5)}
+    plain = sample(diffusion, cond, generator=torch.Generator().manual_seed(3))
+    guide = RegressorGuide(lambda x, t: model.net(x, t, embedding), scale=1.0, t_stopgrad=0)
+    guided = sample(diffusion, cond, guide, generator=torch.Generator().manual_seed(3))
+    assert (true_value(plain) > 0).sum() <= 4
+    assert (true_value(guided) > 0).sum() >= (true_value(plain) > 0).sum() + 16
+    assert true_value(guided).mean() > true_value(plain).mean()
+
+
+class Echo(torch.nn.Module):
+    """A denoiser that returns its input, so moving x_t moves the plan."""
+
+    def forward(self, x, t):
+        return x

@@ -12,7 +12,7 @@ from ..paths import artifacts
 from .artifacts import (
     ArtifactMismatch, atomic_file, config_hash, dataset_config, ensure_dataset, load_checkpoint)
 from .profiles import Profile
-from .train import TrainConfig, diffusion_loss, train, window_batches
+from .train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
 
 OBS_DIM, ACTION_DIM = 4, 2
 
@@ -26,7 +26,7 @@ def model_config(profile: Profile, maze: str, seed: int) -> dict:
 
 def train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
     return TrainConfig(steps=profile.train_steps[maze], batch_size=profile.batch_size,
-                       lr=profile.lr, grad_accum=profile.grad_accum, ema_start=profile.ema_start,
+                       lr=profile.lr, warmup=profile.warmup, grad_accum=profile.grad_accum, ema_start=profile.ema_start,
                        checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
 
 
@@ -50,9 +50,12 @@ def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool =
         stream = ensure_dataset(profile, maze, seed, progress=progress)
         dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
         diffusion = build_diffusion(config)
-        state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss,
-                      train_config(profile, maze, seed), folder / "train.pt",
-                      meta={"model": config}, progress=progress)
+        tc = train_config(profile, maze, seed)
+        meta = {"model": config}
+        state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss, tc,
+                      folder / "train.pt", meta=meta, progress=progress,
+                      extend=shorter_run(folder.parent.glob(f"diffuser-{maze}-*"),
+                                         {"train": vars(tc), **meta}, tc.steps))
         with atomic_file(final) as tmp:
             torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
                         "normalizer": dataset.normalizer.state_dict(), "version": __version__,

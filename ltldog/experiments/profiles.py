@@ -36,6 +36,7 @@ class Profile:
     batch_size: int = 512
     grad_accum: int = 2
     lr: float = 2e-4
+    warmup: int = 0  # linear learning-rate warm-up steps (the authors: none)
     ema_start: int = 2000
     checkpoint_every: int = 1000
     bf16: bool = False
@@ -45,6 +46,7 @@ class Profile:
     guide_t_stopgrad: int = 2
     # LTLDoG-R value model: windows with targets (the authors: all), training steps
     regressor_windows: int = 10**9
+    regressor_lr: float = 2e-4
     regressor_train_steps: dict[str, int] = field(
         default_factory=lambda: {"umaze": 125_000, "medium": 125_000, "large": 125_000})
     # Evaluation sizes: random starts for unguided checks, formulas and trials per formula.

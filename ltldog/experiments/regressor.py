@@ -26,12 +26,20 @@ from ..models.regressor import ValueNet
 from ..paths import artifacts
 from .artifacts import atomic_file, config_hash, ensure_dataset, load_checkpoint
 from .profiles import Profile
-from .train import TrainConfig, train
+from .train import TrainConfig, shorter_run, train
 
 
-def window_subset(dataset: WindowDataset, n: int) -> np.ndarray:
-    """Indices of n windows spread evenly over the dataset (all if it has fewer)."""
-    return np.unique(np.linspace(0, len(dataset) - 1, min(n, len(dataset))).round().astype(int))
+TRAIN_PART = (0.0, 0.9)  # the value model trains on windows of the first 90% of the stream
+VALIDATION_PART = (0.9, 1.0)  # and is validated on the last 10% (other episodes)
+
+
+def window_subset(dataset: WindowDataset, n: int, part: tuple[float, float] = (0.0, 1.0)) -> np.ndarray:
+    """Indices of n windows spread evenly over the fraction `part` of the dataset (all of
+    them if it has fewer). Windows are ordered as the stream, so parts hold other paths."""
+    lo, hi = (int(round(f * len(dataset))) for f in part)  # windows lo .. hi - 1
+    if hi <= lo:
+        raise ValueError(f"part {part} of {len(dataset)} windows is empty")
+    return np.unique(np.linspace(lo, hi - 1, min(n, hi - lo)).round().astype(int))
 
 
 def compute_targets(dataset: WindowDataset, maze, formulas: Sequence[Formula], index: np.ndarray,
@@ -76,9 +84,15 @@ class ValueModel(nn.Module):
         return F.mse_loss(pred, target)
 
 
+def regressor_train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
+    return TrainConfig(steps=profile.regressor_train_steps[maze], batch_size=profile.batch_size,
+                       lr=profile.regressor_lr, warmup=profile.warmup, ema_start=profile.ema_start,
+                       checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
+
+
 def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int,
                      kind: str) -> dict:
-    return {"kind": f"ltldog-r-{kind}", "maze": maze, "knots": profile.knots(maze),
+    return {"kind": f"ltldog-r-{kind}", "train": vars(regressor_train_config(profile, maze, seed)), "maze": maze, "knots": profile.knots(maze),
             "stride": profile.stride, "dim": profile.dim, "dim_mults": list(profile.dim_mults),
             "n_diffusion_steps": profile.n_diffusion_steps, "windows": profile.regressor_windows,
             "formulas": [str(f) for f in formulas], "targets": "ltlf@1e-3", "seed": seed,
@@ -100,7 +114,7 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     world = maze2d.make(maze)
     windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,
                             profile.knots(maze), profile.stride)
-    index = window_subset(windows, profile.regressor_windows)
+    index = window_subset(windows, profile.regressor_windows, TRAIN_PART)
     targets_path = folder / "targets.npy"
     if targets_path.exists():
         targets = np.load(targets_path)
@@ -118,16 +132,54 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
         cond = {0: x0[:, 0, ACTION_DIM:], x0.shape[1] - 1: x0[:, -1, ACTION_DIM:]}
         return x0, cond, graph, torch.from_numpy(k), torch.from_numpy(targets[w, k])
 
-    tc = TrainConfig(steps=profile.regressor_train_steps[maze], batch_size=profile.batch_size,
-                     lr=profile.lr, ema_start=profile.ema_start,
-                     checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
+    tc = regressor_train_config(profile, maze, seed)
+    meta = {"model": config}
     state = train(model, draw, lambda m, batch, gen: m.loss(batch, gen), tc, folder / "train.pt",
-                  meta={"model": config}, progress=progress)
+                  meta=meta, progress=progress,
+                  extend=shorter_run(folder.parent.glob(f"{kind}-{maze}-*"),
+                                     {"train": vars(tc), **meta}, tc.steps))
     with atomic_file(final) as tmp:
         torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
-                    "version": __version__}, tmp)
+                    "steps_per_second": state["steps_per_second"], "version": __version__}, tmp)
     model.load_state_dict(state["ema"])
     return model.eval()
+
+
+@torch.no_grad()
+def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence[Formula],
+             index: np.ndarray, steps: Sequence[int], *, seed: int = 0,
+             batch_size: int = 2048) -> list[dict]:
+    """Error of `model` on windows `index` x `formulas` at each diffusion step in `steps`.
+
+    The windows are noised to step t as in training (start and goal re-applied). Rows:
+    {"t", "mse" (regressor only), "sign_accuracy" (share of pairs whose predicted sign is the
+    target's), "n"}; the targets are `compute_targets`' values.
+    """
+    targets = compute_targets(dataset, maze, formulas, index, progress=False)
+    graph = batch_graphs(list(formulas), list(maze.regions))
+    embedding = model.net.formula(graph)
+    w, k = (a.ravel() for a in np.meshgrid(np.arange(len(index)), np.arange(len(formulas)), indexing="ij"))
+    gen = torch.Generator().manual_seed(seed)
+    rows = []
+    for t in steps:
+        sq_err, agree = 0.0, 0
+        for lo in range(0, len(w), batch_size):
+            ww, kk = w[lo : lo + batch_size], k[lo : lo + batch_size]
+            x0 = torch.from_numpy(dataset.batch(index[ww]))
+            cond = {0: x0[:, 0, ACTION_DIM:], x0.shape[1] - 1: x0[:, -1, ACTION_DIM:]}
+            tt = torch.full((len(ww),), int(t))
+            noise = torch.randn(x0.shape, generator=gen)
+            x_t = apply_conditioning(extract(model.sqrt_alphas_cumprod, tt, x0.shape) * x0 + extract(
+                model.sqrt_one_minus_alphas_cumprod, tt, x0.shape) * noise, cond, ACTION_DIM)
+            pred = model.net(x_t, tt, embedding[torch.from_numpy(kk)]).numpy()
+            target = targets[ww, kk]
+            sq_err += float(((pred - target) ** 2).sum())
+            agree += int(((pred > 0) == (target > 0)).sum())
+        row = {"t": int(t), "sign_accuracy": agree / len(w), "n": len(w)}
+        if model.kind == "regressor":
+            row["mse"] = sq_err / len(w)
+        rows.append(row)
+    return rows
 
 
 def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):

@@ -10,7 +10,9 @@ backward pass on one batch runs before the loop, so a broken setup fails at once
 from __future__ import annotations
 
 import copy
+import json
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -58,9 +60,45 @@ def diffusion_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tens
     return diffusion.loss(x0, cond, generator=generator)
 
 
+def _without_steps(meta: dict) -> dict:
+    """`meta` as JSON with the `steps` of every training config (a dict with steps, batch_size
+    and lr) removed: two runs equal under it differ only in length."""
+    def strip(d):
+        if isinstance(d, dict):
+            if {"steps", "batch_size", "lr"} <= set(d):
+                d.pop("steps")
+            for v in d.values():
+                strip(v)
+        return d
+    return strip(json.loads(json.dumps(meta)))
+
+
+def shorter_run(folders: Iterable[Path], meta: dict, steps: int) -> Path | None:
+    """The `train.pt` among `folders` of the longest run of at most `steps` steps that is
+    otherwise the run `meta` describes, or None.
+
+    The learning rate is constant after warm-up and the random states are stored, so going
+    on from it gives exactly the longer run: a longer profile reuses a shorter one's work.
+    """
+    best, best_step = None, -1
+    for folder in folders:
+        path = Path(folder) / "train.pt"
+        if not path.exists():
+            continue
+        state = torch.load(path, weights_only=True, map_location="cpu")
+        ok = _without_steps(state["meta"]) == _without_steps(meta)
+        if ok and best_step < state["step"] <= steps:
+            best, best_step = path, state["step"]
+    return best
+
+
 def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *,
-          meta: dict | None = None, progress: bool = True) -> dict:
-    """Train `model` in place; returns the final checkpoint dict (weights of model and EMA)."""
+          meta: dict | None = None, progress: bool = True, extend: Path | None = None) -> dict:
+    """Train `model` in place; returns the final checkpoint dict (weights of model and EMA).
+
+    Resumes from `checkpoint` if it exists; otherwise, if `extend` names the checkpoint of a
+    shorter run of the same config (see `shorter_run`), goes on from there.
+    """
     meta = {"train": asdict(config), **(meta or {})}
     ema = copy.deepcopy(model).requires_grad_(False)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
@@ -73,11 +111,15 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
     gen = torch.Generator().manual_seed(config.seed)
     torch.manual_seed(config.seed)
     step, losses = 0, []
-    if checkpoint.exists():
-        state = torch.load(checkpoint, weights_only=True)
-        diff = config_diff(state["meta"], meta)
-        if diff:
-            raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
+    source = checkpoint if checkpoint.exists() else extend
+    if source is not None:
+        state = torch.load(source, weights_only=True)
+        if source == checkpoint:
+            diff = config_diff(state["meta"], meta)
+            if diff:
+                raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
+        elif _without_steps(state["meta"]) != _without_steps(meta) or state["step"] > config.steps:
+            raise ArtifactMismatch(f"{source} is not a shorter run of this config")
         model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])
         opt.load_state_dict(state["optimizer"])

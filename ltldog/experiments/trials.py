@@ -1,0 +1,54 @@
+"""Trials -> metrics -> tidy result rows, one schema for every Maze2d table (DESIGN.md).
+
+A trial is one plan for one formula from one start. Per-trial metrics are arrays over the
+trials; a group holds one trial of every formula (the paper's protocol: 10 groups), and a
+table cell is the mean +- std over groups.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..envs.maze2d import Maze
+from ..ltl import Formula
+from . import maze_planning as mp
+
+PERCENT = ("planning_sat", "planning_sat_dtl", "rollout_sat", "rollout_sat_dtl", "wall_cross")
+
+
+def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | None, *,
+                  controller: str | None = "C1", stride: int = 1) -> dict[str, np.ndarray]:
+    """Per-trial metrics of world plans (B, H, 4): satisfaction of each row's formula in the
+    plan and in its rollout (exact LTLf and the authors' DTL reading), wall crossing, goal
+    reaching, and the rollout's unconstrained reward. No formulas: only the plan checks;
+    no controller: no rollout."""
+    out = {"wall_cross": mp.crosses_wall(maze, plans), "goal_reached": mp.reaches_goal(maze, plans)}
+    if formulas is not None:
+        sat = mp.satisfaction(maze, plans, formulas)
+        out.update(planning_sat=sat["exact"], planning_sat_dtl=sat["dtl"])
+    if controller is not None:
+        executed = mp.execute(maze, plans, controller, stride=stride)
+        out["reward"] = np.array([r.total_reward for r in executed], dtype=float)
+        if formulas is not None:
+            rolled = mp.satisfaction(maze, np.stack([r.states for r in executed]), formulas)
+            out.update(rollout_sat=rolled["exact"], rollout_sat_dtl=rolled["dtl"])
+    return out
+
+
+def group_rows(metrics: dict[str, np.ndarray], group: np.ndarray, **labels) -> list[dict]:
+    """Tidy rows {**labels, metric, mean, std, n_groups}: each metric averaged within each
+    group, then mean and std over groups; rates in percent, reward as summed per episode."""
+    ids = np.unique(group)
+    rows = []
+    for metric, values in metrics.items():
+        unit = 100.0 if values.dtype == bool else 1.0
+        per_group = [unit * float(values[group == g].mean()) for g in ids]
+        rows.append({**labels, "metric": metric, "mean": float(np.mean(per_group)),
+                     "std": float(np.std(per_group)), "n_groups": len(ids)})
+    return rows
+
+
+def repeat_trials(formulas: Sequence[Formula], n_trials: int) -> tuple[list[Formula], np.ndarray]:
+    """Each formula `n_trials` times (formula-major) and the group (trial number) of each row."""
+    return [f for f in formulas for _ in range(n_trials)], np.tile(np.arange(n_trials), len(formulas))

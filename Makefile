@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world planner-check clean-venv
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl planner-check smoke all clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -19,6 +19,8 @@ help:
 	@echo "make lab     open the repository in JupyterLab"
 	@echo "make fig-maze2d-world  the mazes, regions and data figure (PROFILE=laptop|smoke|paper)"
 	@echo "make planner-check     unguided plan quality per maze; Diffuser vs LTLDoG-S on U-Maze"
+	@echo "make fig-maze2d-ltl    Diffuser and LTLDoG-S plans under one LTLf formula per maze"
+	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
 
 venv: $(STAMP)
 
@@ -64,9 +66,15 @@ fig-maze2d-world: results/notebooks/fig_maze2d_world_$(PROFILE).ipynb
 
 planner-check: results/notebooks/planner_check_$(PROFILE).ipynb
 
-table3:
-	@echo "make table3: not yet available (the Table III notebook is tracked in issue 6)" >&2
-	@exit 2
+table3: results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb
+
+fig-maze2d-ltl: results/notebooks/fig_maze2d_ltl_$(PROFILE).ipynb
+
+# Every notebook at the smoke profile (what CI runs through the test suite).
+smoke:
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl
+
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl
 
 clean-venv:
 	rm -rf $(VENV)

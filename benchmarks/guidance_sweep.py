@@ -23,7 +23,7 @@ configs = [("diffuser", None, {})] + [
 for name, scale, kw in configs:
     guide = None if scale is None else mp.posterior_guides(maze, norm, per, scale=scale, **kw)
     t = time.perf_counter()
-    plans = mp.plan(d, norm, maze, starts, guide=guide, seed=0)
+    plans = mp.plan(d, norm, maze, starts, guide=guide, n_steps=P.sampling_steps, seed=0)
     sec = time.perf_counter() - t
     sat = mp.satisfaction(maze, plans, per)
     print(f"{name}: exact {100*sat['exact'].mean():.1f} dtl {100*sat['dtl'].mean():.1f} wall {100*mp.crosses_wall(maze, plans).mean():.1f} goal {100*mp.reaches_goal(maze, plans).mean():.0f} {sec:.1f}s", flush=True)

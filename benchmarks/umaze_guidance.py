@@ -1,41 +1,27 @@
 """Issue-4 measurement: Diffuser vs LTLDoG-S variants on U-Maze over the 200-formula
-Until_1_2_1_1 set at the laptop profile (planning and rollout satisfaction, both readings,
-wall crossings, goal reaching, reward, sampling time). One JSON row per method.
+Until_1_2_1_1 set (train and held-out together) at the laptop profile: planning and
+rollout satisfaction under both readings, wall crossings, goal reaching, reward, and the
+sampling + rollout time. One JSON row per method (mean +- std over the trial groups).
 
-    python benchmarks/umaze_guidance.py TRIALS METHOD:SCALE:RECOMPUTE [...]
-    e.g. python benchmarks/umaze_guidance.py 5 diffuser:0:0 ltldog_s:10:0 ltldog_s_recompute:20:1
+    OMP_NUM_THREADS=2 python benchmarks/umaze_guidance.py TRIALS METHOD[:SCALE] [...]
+    e.g. ... 10 diffuser ltldog_s ltldog_s_recompute:20 ltldog_s_dtl
+Methods are those of ltldog.experiments.ltl_table.METHODS; SCALE overrides the profile's.
 """
-import json, sys, time
-import numpy as np
-from ltldog.envs import maze2d
-from ltldog.experiments import maze_planning as mp
-from ltldog.experiments.planner import ensure_model
+import dataclasses, json, sys, time
+import torch
+from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
-from ltldog.ltl import formula_set
-P = get_profile("laptop"); maze = maze2d.make("umaze")
-d, norm = ensure_model(P, "umaze", 0, progress=False)
+
+P = get_profile("laptop")
 n_trials = int(sys.argv[1])
-formulas = formula_set("Until_1_2_1_1", list(maze.regions), 200, seed=0)
-per = [f for f in formulas for _ in range(n_trials)]
-starts = mp.random_starts(maze, len(per), seed=2)
-trial = np.tile(np.arange(n_trials), 200)
 for spec in sys.argv[2:]:
-    name, scale, recompute = spec.split(":")
-    guide = None if name == "diffuser" else mp.posterior_guides(
-        maze, norm, per, scale=float(scale), recompute=recompute == "1")
-    t = time.perf_counter()
-    plans = mp.plan(d, norm, maze, starts, guide=guide, seed=0)
-    sec = time.perf_counter() - t
-    sat = mp.satisfaction(maze, plans, per)
-    ex = mp.execute(maze, plans, "C1", stride=P.stride)
-    rs = mp.satisfaction(maze, np.stack([r.states for r in ex]), per)
-    m = {"planning_sat": sat["exact"], "planning_sat_dtl": sat["dtl"], "rollout_sat": rs["exact"],
-         "rollout_sat_dtl": rs["dtl"], "wall_cross": mp.crosses_wall(maze, plans),
-         "goal_reached": mp.reaches_goal(maze, plans)}
-    row = {"method": name, "scale": float(scale), "recompute": recompute == "1", "n_plans": len(per),
-           "sampling_seconds": round(sec, 1),
-           "reward": float(np.mean([r.total_reward for r in ex]))}
-    for k, v in m.items():
-        g = [100 * v[trial == j].mean() for j in range(n_trials)]
-        row[k] = round(float(np.mean(g)), 1); row[k + "_std"] = round(float(np.std(g)), 1)
-    print(json.dumps(row), flush=True)
+    method, _, scale = spec.partition(":")
+    profile = P if not scale else dataclasses.replace(
+        P, guide_scale=float(scale), guide_scale_recompute=float(scale), regressor_guide_scale=float(scale))
+    tic = time.perf_counter()
+    trials = maze_trials(profile, "umaze", [method], n_trials=n_trials, progress=False)
+    seconds = time.perf_counter() - tic
+    rows = table(trials.assign(formulas="all"))
+    print(json.dumps({"method": method, "scale": scale or "profile", "n_plans": len(trials),
+                      "threads": torch.get_num_threads(), "seconds_plan_and_rollout": round(seconds),
+                      **{r["metric"]: f"{r['mean']:.1f} +- {r['std']:.1f}" for r in rows}}), flush=True)

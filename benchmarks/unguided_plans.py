@@ -14,7 +14,7 @@ for name in maze2d.NAMES:
     d, norm = ensure_model(P, name, 0, progress=False)
     starts = mp.random_starts(maze, 100, seed=1)
     t = time.perf_counter()
-    plans = mp.plan(d, norm, maze, starts, seed=0)
+    plans = mp.plan(d, norm, maze, starts, n_steps=P.sampling_steps, seed=0)
     sec = time.perf_counter() - t
     print(json.dumps({"maze": name, "knots": d.horizon, "goal_reached": float(mp.reaches_goal(maze, plans).mean() * 100),
                       "wall_cross": float(mp.crosses_wall(maze, plans).mean() * 100), "seconds_100_plans": round(sec, 1)}), flush=True)

@@ -62,7 +62,7 @@ def formula_value(maze: Maze, normalizer: LimitsNormalizer, formulas: Formula | 
 
 def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze, starts: np.ndarray,
          *, guide=None, refiner=None, n_steps: int | None = None, seed: int = 0,
-         batch_size: int = 1000) -> np.ndarray:
+         batch_size: int = 1000, progress: bool = False, desc: str = "planning") -> np.ndarray:
     """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, in batches of `batch_size`.
 
     `guide` is None or a callable `guide(index) -> guide object` for the batch rows `index`
@@ -75,7 +75,8 @@ def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze,
         index = np.arange(lo, min(lo + batch_size, len(starts)))
         cond = conditions(normalizer, starts[index], maze.goal_xy, diffusion.horizon)
         x = sample(diffusion, cond, None if guide is None else guide(index), n_steps=n_steps,
-                   generator=gen)
+                   generator=gen, progress=progress,
+                   desc=f"{desc} {lo // batch_size + 1}/{-(-len(starts) // batch_size)}")
         if refiner is not None:
             x = refiner(index)(x, cond)
         out.append(world_plans(x, normalizer))
@@ -83,11 +84,12 @@ def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze,
 
 
 def posterior_guides(maze: Maze, normalizer: LimitsNormalizer, formulas: Sequence[Formula],
-                     **guide_kwargs):
-    """`guide(index)` factory of LTLDoG-S guides for per-row formulas."""
+                     *, semantics: str = "ltlf", **guide_kwargs):
+    """`guide(index)` factory of LTLDoG-S guides for per-row formulas; `semantics="dtl"`
+    guides by the authors' evaluator instead of the LTLf robustness."""
     def make(index: np.ndarray) -> PosteriorGuide:
-        return PosteriorGuide(formula_value(maze, normalizer, [formulas[i] for i in index]),
-                              **guide_kwargs)
+        value = formula_value(maze, normalizer, [formulas[i] for i in index], semantics=semantics)
+        return PosteriorGuide(value, **guide_kwargs)
     return make
 
 

@@ -21,7 +21,7 @@ def model_config(profile: Profile, maze: str, seed: int) -> dict:
     return {"kind": "diffuser", "data": dataset_config(profile, maze, seed), "maze": maze,
             "knots": profile.knots(maze), "stride": profile.stride, "dim": profile.dim,
             "dim_mults": list(profile.dim_mults), "n_diffusion_steps": profile.n_diffusion_steps,
-            "predict_epsilon": False, "seed": seed}
+            "predict_epsilon": profile.predict_epsilon, "seed": seed}
 
 
 def train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
@@ -34,7 +34,8 @@ def build_diffusion(config: dict) -> GaussianDiffusion:
     net = TemporalUnet(transition_dim=OBS_DIM + ACTION_DIM, dim=config["dim"],
                        dim_mults=tuple(config["dim_mults"]))
     return GaussianDiffusion(net, horizon=config["knots"], observation_dim=OBS_DIM,
-                             action_dim=ACTION_DIM, n_timesteps=config["n_diffusion_steps"])
+                             action_dim=ACTION_DIM, n_timesteps=config["n_diffusion_steps"],
+                             predict_epsilon=config["predict_epsilon"])
 
 
 def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):

@@ -30,6 +30,7 @@ class Profile:
     dim: int = 32
     dim_mults: tuple[int, ...] = (1, 4, 8)
     n_diffusion_steps: int = 256
+    predict_epsilon: bool = False  # the authors' Maze2d Diffuser predicts x0
     sampling_steps: int | None = None  # None: every diffusion step (the authors)
     train_steps: dict[str, int] = field(
         default_factory=lambda: {"umaze": 125_000, "medium": 125_000, "large": 125_000})
@@ -44,6 +45,8 @@ class Profile:
     guide_scale: float = 10.0
     guide_steps: int = 10
     guide_t_stopgrad: int = 2
+    guide_scale_recompute: float = 20.0  # the project's variant (gradient recomputed per repeat)
+    regressor_guide_scale: float = 50.0  # LTLDoG-R and classifier guidance (the authors: 50)
     # LTLDoG-R value model: windows with targets (the authors: all), training steps
     regressor_windows: int = 10**9
     regressor_lr: float = 2e-4
@@ -80,10 +83,12 @@ PROFILES = {
     # Planner: the paper's horizons at stride 4, a smaller U-Net, 64 diffusion steps,
     # bf16 autocast; training steps sized to the budget (see README).
     "laptop": Profile(
-        "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=64,
-        train_steps={"umaze": 8000, "medium": 7000, "large": 6000}, batch_size=64,
-        grad_accum=1, ema_start=500, checkpoint_every=500, bf16=True,
-        regressor_windows=50_000, regressor_train_steps={"umaze": 4000, "medium": 4000, "large": 4000}),
+        "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256,
+        predict_epsilon=True, sampling_steps=64,
+        train_steps={"umaze": 8000, "medium": 10000, "large": 12000}, batch_size=64,
+        grad_accum=1, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True,
+        regressor_windows=50_000, regressor_lr=1e-3,
+        regressor_train_steps={"umaze": 6000, "medium": 6000, "large": 6000}),
     "paper": Profile("paper"),
 }
 

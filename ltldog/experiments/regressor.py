@@ -99,11 +99,23 @@ def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], s
             "data_steps": profile.steps_for(maze), "data_noise": profile.data_noise}
 
 
+def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
+                     kind: str = "regressor"):
+    config = regressor_config(profile, maze, formulas, seed, kind)
+    return artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}", config
+
+
+def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
+                    kind: str = "regressor") -> dict:
+    """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...)."""
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind)
+    return load_checkpoint(folder / "model.pt", config)
+
+
 def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
                      kind: str = "regressor", progress: bool = True) -> ValueModel:
     """The trained (EMA) value model for the training `formulas`, built through the cache."""
-    config = regressor_config(profile, maze, formulas, seed, kind)
-    folder = artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}"
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind)
     final = folder / "model.pt"
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(maze2d.make(maze).regions))),
                    dim=profile.dim, dim_mults=profile.dim_mults)

@@ -18,7 +18,8 @@ PERCENT = ("planning_sat", "planning_sat_dtl", "rollout_sat", "rollout_sat_dtl",
 
 
 def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | None, *,
-                  controller: str | None = "C1", stride: int = 1) -> dict[str, np.ndarray]:
+                  controller: str | None = "C1", stride: int = 1,
+                  progress: bool = False) -> dict[str, np.ndarray]:
     """Per-trial metrics of world plans (B, H, 4): satisfaction of each row's formula in the
     plan and in its rollout (exact LTLf and the authors' DTL reading), wall crossing, goal
     reaching, and the rollout's unconstrained reward. No formulas: only the plan checks;
@@ -28,7 +29,7 @@ def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | N
         sat = mp.satisfaction(maze, plans, formulas)
         out.update(planning_sat=sat["exact"], planning_sat_dtl=sat["dtl"])
     if controller is not None:
-        executed = mp.execute(maze, plans, controller, stride=stride)
+        executed = mp.execute(maze, plans, controller, stride=stride, progress=progress)
         out["reward"] = np.array([r.total_reward for r in executed], dtype=float)
         if formulas is not None:
             rolled = mp.satisfaction(maze, np.stack([r.states for r in executed]), formulas)

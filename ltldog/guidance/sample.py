@@ -40,7 +40,7 @@ def timesteps(n_timesteps: int, n_steps: int | None = None) -> list[int]:
 
 def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None, *,
            n_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
-           progress: bool = False) -> torch.Tensor:
+           progress: bool = False, desc: str = "reverse diffusion") -> torch.Tensor:
     """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim))."""
     first = next(iter(cond.values()))
     B, device = first.shape[0], first.device
@@ -48,7 +48,7 @@ def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None,
     x = apply_conditioning(torch.randn(shape, device=device, generator=generator), cond,
                            diffusion.action_dim)
     steps = timesteps(diffusion.n_timesteps, n_steps)
-    for i, t in enumerate(tqdm(steps, desc="reverse diffusion", disable=not progress)):
+    for i, t in enumerate(tqdm(steps, desc=desc, disable=not progress)):
         s = steps[i + 1] if i + 1 < len(steps) else -1
         if guide is not None:
             x = guide.before_step(diffusion, x, t, cond).detach()

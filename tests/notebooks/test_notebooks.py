@@ -1,10 +1,21 @@
 """Every notebook runs end to end with the smoke profile, as `make` runs them (papermill)."""
+import time
+
 import jupytext
 import nbformat
+import pandas as pd
 import papermill
 import pytest
 
-from ltldog.paths import NOTEBOOKS
+from ltldog.paths import FIGURES, NOTEBOOKS, RESULTS
+
+TIDY = ["env", "method", "formulas", "metric", "mean", "std", "n_groups"]
+OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
+    "fig_maze2d_world": ([], ["maze2d_world_smoke.png"]),
+    "planner_check": (["planner_check_smoke.csv"], ["planner_check_smoke.png"]),
+    "table3_maze2d_ltl": (["table3_smoke.csv"], ["table3_smoke.png", "table3_smoke.pdf"]),
+    "fig_maze2d_ltl": ([], ["fig_maze2d_ltl_smoke.png", "fig_maze2d_ltl_smoke.pdf"]),
+}
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))
 
@@ -21,8 +32,19 @@ def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch):
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                        "language": "python"}
     path = tmp_path / f"{source.stem}.ipynb"
+    started = time.time() - 1
     nbformat.write(notebook, path)
     executed = papermill.execute_notebook(
         str(path), str(tmp_path / f"{source.stem}_smoke.ipynb"),
         parameters={"profile": "smoke"}, cwd=str(NOTEBOOKS), progress_bar=False)
     assert any(c.get("metadata", {}).get("tags") == ["injected-parameters"] for c in executed.cells)
+    csvs, figures = OUTPUTS[source.stem]
+    for name in csvs:
+        assert (RESULTS / name).stat().st_mtime >= started, f"{source.stem} did not write {name}"
+        assert list(pd.read_csv(RESULTS / name).columns[: len(TIDY)]) == TIDY
+    for name in figures:
+        assert (FIGURES / name).stat().st_mtime >= started, f"{source.stem} did not write {name}"
+
+
+def test_every_notebook_has_its_outputs_listed():
+    assert sorted(OUTPUTS) == sorted(p.stem for p in SOURCES)

@@ -1,0 +1,121 @@
+"""Maze2d LTL tables (Tables III and VI, the horizon figure): methods x formula sets x trials.
+
+`maze_trials` plans every (formula, trial) of a maze's training and held-out formulas with
+each method, rolls the plans out and returns one row per trial; each (method, formula set,
+shard) is cached under `artifacts/trials/`, so an interrupted table resumes and shards
+computed by separate processes (`shard=(k, n)`: formulas k, k + n, ...) merge into one
+table. `table` aggregates trial rows into the tidy schema of DESIGN.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..data.windows import WindowDataset
+from ..envs import maze2d
+from ..ltl import formula_set, split
+from ..paths import artifacts
+from . import maze_planning as mp
+from .artifacts import atomic_file, config_hash, ensure_dataset
+from .planner import ensure_model, model_config
+from .profiles import Profile
+from .regressor import ensure_regressor, learned_guides
+from .trials import group_rows, repeat_trials, trial_metrics
+
+# Each method: how it guides. The first three are the paper's; the rest are named variants.
+METHODS = {
+    "diffuser": {},
+    "ltldog_s": {"guide": "posterior"},
+    "ltldog_r": {"guide": "regressor"},
+    "classifier": {"guide": "classifier"},
+    "ltldog_s_dtl": {"guide": "posterior", "semantics": "dtl"},  # the authors' evaluator
+    "ltldog_s_recompute": {"guide": "posterior", "recompute": True},
+    "ltldog_s_refine": {"guide": "posterior", "refine": True},
+}
+PAPER_METHODS = ("diffuser", "ltldog_s", "ltldog_r")
+
+
+def formula_sets(profile: Profile, maze: maze2d.Maze, seed: int = 0) -> dict[str, list]:
+    """The seeded Until_1_2_1_1 set over the maze's regions: first 80% "train", rest "test"."""
+    train, test = split(formula_set("Until_1_2_1_1", list(maze.regions), profile.eval_formulas, seed=seed))
+    return {"train": train, "test": test}
+
+
+def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row, train_formulas, seed: int):
+    """(guide factory, refiner factory) of `method` for the per-row formulas."""
+    spec = METHODS[method]
+    kind = spec.get("guide")
+    if kind is None:
+        return None, None
+    if kind == "posterior":
+        scale = profile.guide_scale_recompute if spec.get("recompute") else profile.guide_scale
+        guide = mp.posterior_guides(maze, normalizer, per_row, scale=scale,
+                                    n_guide_steps=profile.guide_steps,
+                                    t_stopgrad=profile.guide_t_stopgrad,
+                                    recompute=spec.get("recompute", False),
+                                    semantics=spec.get("semantics", "ltlf"))
+        refiner = None
+        if spec.get("refine"):
+            windows = WindowDataset(ensure_dataset(profile, name, seed, progress=False), maze,
+                                    profile.knots(name), profile.stride)
+            refiner = mp.refiners(maze, normalizer, per_row, max_step=mp.max_knot_step(windows))
+        return guide, refiner
+    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind)
+    return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
+                          n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
+
+
+def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METHODS, *, seed: int = 0,
+                n_trials: int | None = None, formulas: Sequence[str] = ("train", "test"),
+                shard: tuple[int, int] = (0, 1), controller: str = "C1",
+                progress: bool = True) -> pd.DataFrame:
+    """One row per trial: env, method, formulas, formula, trial and the metrics of
+    `trials.trial_metrics`, for every method and formula set, from the same random starts."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"unknown methods {unknown}; known: {sorted(METHODS)}")
+    k, n_shards = shard
+    if not 0 <= k < n_shards:
+        raise ValueError(f"shard must be (k, n) with 0 <= k < n, got {shard}")
+    n_trials = n_trials or profile.eval_trials
+    maze = maze2d.make(name)
+    sets = formula_sets(profile, maze, seed)
+    diffusion, normalizer = ensure_model(profile, name, seed, progress=progress)
+    frames = []
+    for method in methods:
+        for set_name in formulas:
+            config = {"model": model_config(profile, name, seed), "method": METHODS[method],
+                      "profile": dataclasses.asdict(profile), "set": set_name, "n_trials": n_trials,
+                      "shard": list(shard), "controller": controller, "seed": seed}
+            path = artifacts() / "trials" / f"{name}-{method}-{set_name}-{k}of{n_shards}-{config_hash(config)}.csv"
+            if not path.exists():
+                chosen = sets[set_name][k::n_shards]
+                per_row, trial = repeat_trials(chosen, n_trials)
+                starts = mp.random_starts(maze, len(per_row), seed=seed + 2 + 1000 * k)
+                guide, refiner = _guides(method, profile, maze, name, normalizer, per_row, sets["train"], seed)
+                plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refiner,
+                                n_steps=profile.sampling_steps, seed=seed + k, progress=progress,
+                                desc=f"{name} {method} {set_name}")
+                metrics = trial_metrics(maze, plans, per_row, controller=controller, stride=profile.stride,
+                                        progress=progress)
+                frame = pd.DataFrame({"env": name, "method": method, "formulas": set_name,
+                                      "formula": [str(f) for f in per_row], "trial": trial,
+                                      **{m: v for m, v in metrics.items()}})
+                with atomic_file(path) as tmp:
+                    frame.to_csv(tmp, index=False)
+            frames.append(pd.read_csv(path))
+    return pd.concat(frames, ignore_index=True)
+
+
+def table(trials: pd.DataFrame) -> pd.DataFrame:
+    """Tidy table rows (env, method, formulas, metric, mean, std, n_groups) from trial rows:
+    per (env, method, formulas), each group = one trial of every formula."""
+    metrics = [c for c in trials.columns if c not in ("env", "method", "formulas", "formula", "trial")]
+    rows = []
+    for (env, method, set_name), part in trials.groupby(["env", "method", "formulas"], sort=False):
+        values = {m: part[m].to_numpy() for m in metrics}
+        rows += group_rows(values, part["trial"].to_numpy(), env=env, method=method, formulas=set_name)
+    return pd.DataFrame(rows)

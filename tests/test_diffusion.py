@@ -150,3 +150,26 @@ def test_posterior_guide_treats_batch_elements_independently():
                             for i in range(6)])
     torch.testing.assert_close(batched, single, rtol=1e-9, atol=1e-9)
     assert not torch.equal(batched, x_s)
+
+
+@pytest.mark.parametrize("prediction", ["x0", "epsilon", "v"])
+def test_a_perfect_network_recovers_x0_under_each_parameterization(prediction):
+    """A network that outputs the true target of its parameterization gives back x0 exactly."""
+    g = torch.Generator().manual_seed(0)
+    x0 = torch.rand(3, 16, 6, generator=g) * 2 - 1
+    noise = torch.randn(3, 16, 6, generator=g)
+    t = torch.tensor([0, 4, 9])
+
+    class Oracle(torch.nn.Module):
+        def forward(self, x, t_):
+            a = d.sqrt_alphas_cumprod[t_][:, None, None]
+            b = d.sqrt_one_minus_alphas_cumprod[t_][:, None, None]
+            return {"x0": x0, "epsilon": noise, "v": a * noise - b * x0}[prediction]
+
+    d = GaussianDiffusion(Oracle(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10,
+                          prediction=prediction)
+    x_t = d.q_sample(x0, t, noise)
+    torch.testing.assert_close(d.predict_x0(x_t, t), x0, atol=1e-3, rtol=0)
+    assert d.loss(x0, {}, generator=torch.Generator().manual_seed(0)) >= 0
+    with pytest.raises(ValueError, match="prediction"):
+        GaussianDiffusion(Oracle(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10, prediction="y")

@@ -18,10 +18,13 @@ OBS_DIM, ACTION_DIM = 4, 2
 
 
 def model_config(profile: Profile, maze: str, seed: int) -> dict:
+    """The planner's identity (hashed for its cache folder). The key "prediction" appears
+    only for v-prediction, so the hashes of x0 and epsilon models made before it stay valid."""
     return {"kind": "diffuser", "data": dataset_config(profile, maze, seed), "maze": maze,
             "knots": profile.knots(maze), "stride": profile.stride, "dim": profile.dim,
             "dim_mults": list(profile.dim_mults), "n_diffusion_steps": profile.n_diffusion_steps,
-            "predict_epsilon": profile.predict_epsilon, "seed": seed}
+            "predict_epsilon": profile.prediction == "epsilon", "seed": seed,
+            **({"prediction": "v"} if profile.prediction == "v" else {})}
 
 
 def train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
@@ -35,7 +38,8 @@ def build_diffusion(config: dict) -> GaussianDiffusion:
                        dim_mults=tuple(config["dim_mults"]))
     return GaussianDiffusion(net, horizon=config["knots"], observation_dim=OBS_DIM,
                              action_dim=ACTION_DIM, n_timesteps=config["n_diffusion_steps"],
-                             predict_epsilon=config["predict_epsilon"])
+                             prediction=config.get("prediction") or (
+                                 "epsilon" if config["predict_epsilon"] else "x0"))
 
 
 def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):

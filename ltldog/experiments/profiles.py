@@ -30,7 +30,7 @@ class Profile:
     dim: int = 32
     dim_mults: tuple[int, ...] = (1, 4, 8)
     n_diffusion_steps: int = 256
-    predict_epsilon: bool = False  # the authors' Maze2d Diffuser predicts x0
+    prediction: str = "x0"  # the network's output: x0 (the authors' Maze2d Diffuser), epsilon or v
     sampling_steps: int | None = None  # None: every diffusion step (the authors)
     train_steps: dict[str, int] = field(
         default_factory=lambda: {"umaze": 125_000, "medium": 125_000, "large": 125_000})
@@ -84,7 +84,7 @@ PROFILES = {
     # bf16 autocast; training steps sized to the budget (see README).
     "laptop": Profile(
         "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256,
-        predict_epsilon=True, sampling_steps=64,
+        prediction="v", sampling_steps=64,
         train_steps={"umaze": 8000, "medium": 10000, "large": 12000}, batch_size=64,
         grad_accum=1, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True,
         regressor_windows=50_000, regressor_lr=1e-3,

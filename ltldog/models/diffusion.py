@@ -25,13 +25,18 @@ def apply_conditioning(x: torch.Tensor, cond: Cond, action_dim: int) -> torch.Te
 
 class GaussianDiffusion(nn.Module):
     def __init__(self, model: nn.Module, *, horizon: int, observation_dim: int, action_dim: int,
-                 n_timesteps: int, predict_epsilon: bool = False, clip_denoised: bool = True) -> None:
+                 n_timesteps: int, prediction: str = "x0", clip_denoised: bool = True) -> None:
+        """`prediction`: what the network outputs: "x0" (the authors' Maze2d Diffuser),
+        "epsilon" (the noise), or "v" = sqrt(abar) eps - sqrt(1 - abar) x0 (Salimans & Ho
+        2022), which reads like x0 at high noise and like an identity skip at low noise."""
         super().__init__()
+        if prediction not in ("x0", "epsilon", "v"):
+            raise ValueError(f"prediction must be 'x0', 'epsilon' or 'v', got {prediction!r}")
         self.model = model
         self.horizon, self.observation_dim, self.action_dim = horizon, observation_dim, action_dim
         self.transition_dim = observation_dim + action_dim
         self.n_timesteps = n_timesteps
-        self.predict_epsilon, self.clip_denoised = predict_epsilon, clip_denoised
+        self.prediction, self.clip_denoised = prediction, clip_denoised
 
         betas = cosine_beta_schedule(n_timesteps)
         alphas_cumprod = torch.cumprod(1.0 - betas, dim=0)
@@ -59,17 +64,24 @@ class GaussianDiffusion(nn.Module):
         noise = torch.randn(x0.shape, device=x0.device, generator=generator)
         x_t = apply_conditioning(self.q_sample(x0, t, noise), cond, self.action_dim)
         out = self.model(x_t, t)
-        if self.predict_epsilon:
+        if self.prediction == "epsilon":
             return nn.functional.mse_loss(out, noise)
+        if self.prediction == "v":
+            v = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * noise
+                 - extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * x0)
+            return nn.functional.mse_loss(out, v)
         return nn.functional.mse_loss(apply_conditioning(out, cond, self.action_dim), x0)
 
     # --- reverse process -------------------------------------------------------------------
     def predict_x0(self, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """The denoiser's estimate of x_0 from x_t at steps t (B,), clipped to [-1, 1]."""
         out = self.model(x_t, t)
-        if self.predict_epsilon:
+        if self.prediction == "epsilon":
             out = (extract(self.sqrt_recip_alphas_cumprod, t, x_t.shape) * x_t
                    - extract(self.sqrt_recipm1_alphas_cumprod, t, x_t.shape) * out)
+        elif self.prediction == "v":
+            out = (extract(self.sqrt_alphas_cumprod, t, x_t.shape) * x_t
+                   - extract(self.sqrt_one_minus_alphas_cumprod, t, x_t.shape) * out)
         return out.clamp(-1.0, 1.0) if self.clip_denoised else out
 
     def step(self, x_t: torch.Tensor, x0: torch.Tensor, t: int, s: int, *, eta: float = 1.0,

@@ -45,7 +45,7 @@ def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkey
     formulas = formula_set("Until_1_2_1_1", PROPS, 6, seed=0)
     model = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
     (folder,) = (tmp_path / "regressors").iterdir()
-    assert (folder / "model.pt").exists() and (folder / "targets.npy").exists()
+    assert (folder / "model.pt").exists() and len(list((tmp_path / "value_targets").iterdir())) == 1
     stamp = (folder / "model.pt").stat().st_mtime_ns
     again = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
     assert (folder / "model.pt").stat().st_mtime_ns == stamp
@@ -108,3 +108,15 @@ class Echo(torch.nn.Module):
 
     def forward(self, x, t):
         return x
+
+
+def test_regressor_and_classifier_share_their_targets(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = get_profile("smoke")
+    formulas = formula_set("Until_1_2_1_1", PROPS, 4, seed=1)
+    ensure_regressor(profile, "umaze", formulas, kind="regressor", progress=False)
+    (targets,) = (tmp_path / "value_targets").iterdir()
+    stamp = targets.stat().st_mtime_ns
+    ensure_regressor(profile, "umaze", formulas, kind="classifier", progress=False)
+    assert [p.name for p in (tmp_path / "value_targets").iterdir()] == [targets.name]
+    assert targets.stat().st_mtime_ns == stamp

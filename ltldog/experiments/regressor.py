@@ -127,7 +127,9 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,
                             profile.knots(maze), profile.stride)
     index = window_subset(windows, profile.regressor_windows, TRAIN_PART)
-    targets_path = folder / "targets.npy"
+    shared = {k: config[k] for k in ("maze", "knots", "stride", "windows", "formulas", "targets",
+                                      "seed", "data_steps", "data_noise")}
+    targets_path = artifacts() / "value_targets" / f"{maze}-{config_hash(shared)}.npy"  # both kinds
     if targets_path.exists():
         targets = np.load(targets_path)
     else:

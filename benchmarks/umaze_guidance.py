@@ -24,4 +24,4 @@ for spec in sys.argv[2:]:
     rows = table(trials.assign(formulas="all"))
     print(json.dumps({"method": method, "scale": scale or "profile", "n_plans": len(trials),
                       "threads": torch.get_num_threads(), "seconds_plan_and_rollout": round(seconds),
-                      **{r["metric"]: f"{r['mean']:.1f} +- {r['std']:.1f}" for r in rows}}), flush=True)
+                      **{r.metric: f"{r.mean:.1f} +- {r.std:.1f}" for r in rows.itertuples()}}), flush=True)

@@ -28,7 +28,7 @@
 profile = "laptop"
 seed = 0
 mazes = ["umaze", "medium", "large"]
-methods = ["diffuser", "ltldog_s", "ltldog_r"]
+methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
 n_trials = None  # trials per formula = groups; None: the profile's
 shard = [0, 1]  # formulas k, k + n, ...: run shards in parallel processes, then merge
 

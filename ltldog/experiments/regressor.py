@@ -167,7 +167,7 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
 
     The windows are noised to step t as in training (start and goal re-applied). Rows:
     {"t", "mse" (regressor only), "sign_accuracy" (share of pairs whose predicted sign is the
-    target's), "n"}; the targets are `compute_targets`' values.
+    target's), "positive_share" (of the targets), "n"}; the targets are `compute_targets`'.
     """
     targets = compute_targets(dataset, maze, formulas, index, progress=False)
     graph = batch_graphs(list(formulas), list(maze.regions))
@@ -189,7 +189,8 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
             target = targets[ww, kk]
             sq_err += float(((pred - target) ** 2).sum())
             agree += int(((pred > 0) == (target > 0)).sum())
-        row = {"t": int(t), "sign_accuracy": agree / len(w), "n": len(w)}
+        row = {"t": int(t), "sign_accuracy": agree / len(w), "n": len(w),
+               "positive_share": float((targets > 0).mean())}  # a constant guess scores max(p, 1 - p)
         if model.kind == "regressor":
             row["mse"] = sq_err / len(w)
         rows.append(row)

@@ -12,13 +12,12 @@ from ltldog.envs import maze2d
 from ltldog.experiments import regressor as rg
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.ltl_table import maze_trials, table
-from ltldog.ltl import formula_set, split
+from ltldog.experiments.ltl_table import formula_sets, maze_trials, table
 
-P = get_profile("laptop"); maze = maze2d.make("umaze"); props = list(maze.regions)
+P = get_profile("laptop"); maze = maze2d.make("umaze")
 out = lambda row: print(json.dumps(row), flush=True)  # noqa: E731
 windows = WindowDataset(ensure_dataset(P, "umaze", 0, progress=False), maze, P.knots("umaze"), P.stride)
-train_f, test_f = split(formula_set("Until_1_2_1_1", props, P.eval_formulas, seed=0))
+train_f, test_f = formula_sets(P, maze).values()
 
 tic = time.perf_counter()
 rg.compute_targets(windows, maze, train_f, rg.window_subset(windows, 5000, rg.TRAIN_PART), progress=False)

@@ -19,6 +19,11 @@ from .maze2d import Stream
 ACTION_DIM, OBS_DIM = 2, 4
 
 
+def endpoint_conditions(x0, action_dim: int = ACTION_DIM) -> dict:
+    """Inpainting targets of windows x0 (B, H, transition): their first and last observation."""
+    return {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}
+
+
 @dataclass(frozen=True)
 class LimitsNormalizer:
     """Per-column affine map of [low, high] onto [-1, 1]."""

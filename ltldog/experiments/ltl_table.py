@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Sequence
 
-import numpy as np
 import pandas as pd
 
 from ..data.windows import WindowDataset
@@ -103,7 +102,7 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
                                         progress=progress)
                 frame = pd.DataFrame({"env": name, "method": method, "formulas": set_name,
                                       "formula": [str(f) for f in per_row], "trial": trial,
-                                      **{m: v for m, v in metrics.items()}})
+                                      **metrics})
                 with atomic_file(path) as tmp:
                     frame.to_csv(tmp, index=False)
             frames.append(pd.read_csv(path))

@@ -17,7 +17,7 @@ from torch.nn import functional as F
 from tqdm.auto import tqdm
 
 from .. import __version__
-from ..data.windows import ACTION_DIM, WindowDataset
+from ..data.windows import ACTION_DIM, WindowDataset, endpoint_conditions
 from ..envs import maze2d
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..models.diffusion import apply_conditioning
@@ -71,13 +71,16 @@ class ValueModel(nn.Module):
         self.register_buffer("sqrt_alphas_cumprod", abar.sqrt())
         self.register_buffer("sqrt_one_minus_alphas_cumprod", (1 - abar).sqrt())
 
+    def noisy(self, x0: torch.Tensor, cond, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """x_t ~ q(x_t | x0) at steps t (B,) with the start and goal `cond` re-applied."""
+        x_t = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
+               + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+        return apply_conditioning(x_t, cond, ACTION_DIM)
+
     def loss(self, batch, generator=None) -> torch.Tensor:
         x0, cond, graph, formula, target = batch
         t = torch.randint(0, self.n_timesteps, (x0.shape[0],), generator=generator)
-        noise = torch.randn(x0.shape, generator=generator)
-        x_t = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
-               + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
-        x_t = apply_conditioning(x_t, cond, ACTION_DIM)
+        x_t = self.noisy(x0, cond, t, torch.randn(x0.shape, generator=generator))
         pred = self.net(x_t, t, self.net.formula(graph)[formula])
         if self.kind == "classifier":
             return F.binary_cross_entropy_with_logits(pred, (target > 0).float())
@@ -143,8 +146,7 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
         w = rng.integers(len(index), size=size)
         k = rng.integers(len(formulas), size=size)
         x0 = torch.from_numpy(windows.batch(index[w]))
-        cond = {0: x0[:, 0, ACTION_DIM:], x0.shape[1] - 1: x0[:, -1, ACTION_DIM:]}
-        return x0, cond, graph, torch.from_numpy(k), torch.from_numpy(targets[w, k])
+        return x0, endpoint_conditions(x0), graph, torch.from_numpy(k), torch.from_numpy(targets[w, k])
 
     tc = regressor_train_config(profile, maze, seed)
     meta = {"model": config}
@@ -180,11 +182,8 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
         for lo in range(0, len(w), batch_size):
             ww, kk = w[lo : lo + batch_size], k[lo : lo + batch_size]
             x0 = torch.from_numpy(dataset.batch(index[ww]))
-            cond = {0: x0[:, 0, ACTION_DIM:], x0.shape[1] - 1: x0[:, -1, ACTION_DIM:]}
             tt = torch.full((len(ww),), int(t))
-            noise = torch.randn(x0.shape, generator=gen)
-            x_t = apply_conditioning(extract(model.sqrt_alphas_cumprod, tt, x0.shape) * x0 + extract(
-                model.sqrt_one_minus_alphas_cumprod, tt, x0.shape) * noise, cond, ACTION_DIM)
+            x_t = model.noisy(x0, endpoint_conditions(x0), tt, torch.randn(x0.shape, generator=gen))
             pred = model.net(x_t, tt, embedding[torch.from_numpy(kk)]).numpy()
             target = targets[ww, kk]
             sq_err += float(((pred - target) ** 2).sum())

@@ -21,6 +21,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .. import __version__
+from ..data.windows import endpoint_conditions
 from ..models.diffusion import GaussianDiffusion
 from .artifacts import ArtifactMismatch, atomic_file, config_diff
 
@@ -51,7 +52,7 @@ def window_batches(dataset, action_dim: int):
     """`draw` for a trajectory model: random windows and their start/goal conditioning."""
     def draw(rng: np.random.Generator, size: int):
         x0 = torch.from_numpy(dataset.batch(rng.integers(len(dataset), size=size)))
-        return x0, {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}
+        return x0, endpoint_conditions(x0, action_dim)
     return draw
 
 

@@ -14,9 +14,6 @@ from ..envs.maze2d import Maze
 from ..ltl import Formula
 from . import maze_planning as mp
 
-PERCENT = ("planning_sat", "planning_sat_dtl", "rollout_sat", "rollout_sat_dtl", "wall_cross")
-
-
 def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | None, *,
                   controller: str | None = "C1", stride: int = 1,
                   progress: bool = False) -> dict[str, np.ndarray]:

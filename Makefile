@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl planner-check smoke all clean-venv
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check smoke all clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -20,6 +20,7 @@ help:
 	@echo "make fig-maze2d-world  the mazes, regions and data figure (PROFILE=laptop|smoke|paper)"
 	@echo "make planner-check     unguided plan quality per maze; Diffuser vs LTLDoG-S on U-Maze"
 	@echo "make fig-maze2d-ltl    Diffuser and LTLDoG-S plans under one LTLf formula per maze"
+	@echo "make fig-horizon       satisfaction against planning horizon on U-Maze"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
 
 venv: $(STAMP)
@@ -70,11 +71,13 @@ table3: results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb
 
 fig-maze2d-ltl: results/notebooks/fig_maze2d_ltl_$(PROFILE).ipynb
 
+fig-horizon: results/notebooks/fig_horizon_$(PROFILE).ipynb
+
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon
 
 clean-venv:
 	rm -rf $(VENV)

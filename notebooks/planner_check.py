@@ -22,7 +22,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-guide_scale = None  # None: the profile's LTLDoG-S scale
+n_trials = None  # None: the profile's trials per formula
 
 # %%
 import time
@@ -31,20 +31,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
-from ltldog.experiments.artifacts import ensure_dataset
+from ltldog.experiments.ltl_table import maze_trials
+from ltldog.experiments.ltl_table import table as table_rows
 from ltldog.experiments.planner import ensure_model
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.trials import group_rows, repeat_trials, trial_metrics
-from ltldog.ltl import formula_set
+from ltldog.experiments.trials import group_rows, trial_metrics
 from ltldog.paths import FIGURES, RESULTS
 
 P = get_profile(profile)
-n_starts, n_formulas, n_trials = P.eval_starts, P.eval_formulas, P.eval_trials
-settings = dict(scale=guide_scale or P.guide_scale, n_guide_steps=P.guide_steps,
-                t_stopgrad=P.guide_t_stopgrad)
+n_starts, n_formulas, n_trials = P.eval_starts, P.eval_formulas, n_trials or P.eval_trials
 rows = []
 
 # %% [markdown]
@@ -59,8 +56,7 @@ for name in maze2d.NAMES:
     plans = mp.plan(diffusion, normalizer, maze, starts, n_steps=P.sampling_steps, seed=seed)
     seconds = time.perf_counter() - tic
     metrics = trial_metrics(maze, plans, None, controller=None)
-    rows += [dict(r, n_plans=len(plans), seconds=seconds) for r in group_rows(
-        metrics, np.zeros(len(plans)), env=name, method="diffuser", formulas="-")]
+    rows += group_rows(metrics, np.zeros(len(plans)), env=name, method="diffuser", formulas="-")
     print(f"{name}: goal {100 * metrics['goal_reached'].mean():.0f}%, "
           f"wall {100 * metrics['wall_cross'].mean():.0f}%, {seconds:.1f} s")
 
@@ -68,37 +64,18 @@ for name in maze2d.NAMES:
 # ## 2. U-Maze: Diffuser vs LTLDoG-S over the formula set
 #
 # Beside the faithful LTLDoG-S (the gradient through the denoiser, re-added up to 10 times),
-# two of this project's variants: `recompute` (the gradient recomputed before every repeat)
-# and `refine` (LTLDoG-S, then 30 Adam steps on the positions of the plans that still fail,
-# under a step-length penalty; see `ltldog.guidance.refine`).
+# two of this project's variants: `recompute` (the gradient recomputed before every repeat,
+# at the profile's `guide_scale_recompute`) and `refine` (LTLDoG-S, then 30 Adam steps on
+# the positions of the plans that still fail, under a step-length penalty; see
+# `ltldog.guidance.refine`). The trials are those of Table III (same cache), train and
+# held-out formulas together.
 
 # %%
-maze = maze2d.make("umaze")
-diffusion, normalizer = ensure_model(P, "umaze", seed)
-props = list(maze.regions)
-formulas = formula_set("Until_1_2_1_1", props, n_formulas, seed=seed)
-per_plan, group = repeat_trials(formulas, n_trials)
-starts = mp.random_starts(maze, len(per_plan), seed=seed + 2)
-methods = {
-    "diffuser": None,
-    "ltldog_s": mp.posterior_guides(maze, normalizer, per_plan, **settings),
-    "ltldog_s_recompute": mp.posterior_guides(maze, normalizer, per_plan, **settings,
-                                              recompute=True),
-}
-windows = WindowDataset(ensure_dataset(P, "umaze", seed), maze, P.knots("umaze"), P.stride)
-refiner = mp.refiners(maze, normalizer, per_plan, max_step=mp.max_knot_step(windows))
-runs = [(m, g, None) for m, g in methods.items()] + [
-    ("ltldog_s_refine", methods["ltldog_s"], refiner)]
-for method, guide, refine_with in runs:
-    tic = time.perf_counter()
-    plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refine_with,
-                    n_steps=P.sampling_steps, seed=seed)
-    seconds = time.perf_counter() - tic
-    metrics = trial_metrics(maze, plans, per_plan, controller="C1", stride=P.stride)
-    rows += [dict(r, n_plans=len(plans), seconds=seconds) for r in group_rows(
-        metrics, group, env="umaze", method=method, formulas="all")]
-    print(f"{method}: " + ", ".join(f"{k} {100 * v.mean():.1f}%" for k, v in metrics.items()
-                                    if v.dtype == bool) + f"; sampling {seconds:.0f} s")
+methods = ["diffuser", "ltldog_s", "ltldog_s_recompute", "ltldog_s_refine"]
+tic = time.perf_counter()
+trials = maze_trials(P, "umaze", methods, seed=seed, n_trials=n_trials)
+print(f"{len(trials)} plans and rollouts in {time.perf_counter() - tic:.0f} s (cached ones are free)")
+rows += table_rows(trials.assign(formulas="all")).to_dict("records")
 
 # %%
 table = pd.DataFrame(rows)

@@ -128,11 +128,37 @@ def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
     cond = {0: torch.full((32, 4), -0.5), 15: torch.full((32, 4), -0.5)}
     plain = sample(d, cond, generator=torch.Generator().manual_seed(3))
     assert (value(plain) > 0).sum() <= 4
-    for guide in (RegressorGuide(lambda x, t: value(x), scale=2.0, t_stopgrad=0),
-                  ClassifierGuide(lambda x, t: value(x) / 0.05, scale=2.0, t_stopgrad=0)):
+    for guide in (RegressorGuide(lambda x, t, rows: value(x), scale=2.0, t_stopgrad=0),
+                  ClassifierGuide(lambda x, t, rows: value(x) / 0.05, scale=2.0, t_stopgrad=0)):
         guided = sample(d, cond, guide, generator=torch.Generator().manual_seed(3))
         assert (value(guided) > 0).sum() >= 24 and value(guided).mean() > value(plain).mean()
         assert torch.equal(guided[:, 0, 2:], cond[0]) and torch.equal(guided[:, 15, 2:], cond[15])
+
+
+def test_regressor_guide_on_active_rows_matches_the_full_batch_loop():
+    """Dropping rows once predicted positive is exact: the authors' loop (every row in every
+    pass, inactive rows masked) gives the same x_t."""
+    from ltldog.guidance import RegressorGuide
+    from ltldog.models.diffusion import apply_conditioning
+
+    d = GaussianDiffusion(Echo(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+    weight = torch.randn(16, 6, generator=torch.Generator().manual_seed(0))
+    value = lambda x, t, rows: (x * weight).sum((1, 2)) * 0.1 + t * 0.01 - 0.2  # noqa: E731
+    cond = {0: torch.randn(12, 4), 15: torch.randn(12, 4)}
+    x_t = apply_conditioning(torch.randn(12, 16, 6, generator=torch.Generator().manual_seed(1)), cond, 2)
+    guide = RegressorGuide(value, scale=0.05, n_guide_steps=6, t_stopgrad=0)
+    fast = guide.before_step(d, x_t, 5, cond)
+    full = x_t.clone()
+    for _ in range(6):
+        x = full.detach().requires_grad_(True)
+        prediction = value(x, torch.full((12,), 5), torch.arange(12))
+        (grad,) = torch.autograd.grad(prediction.sum(), x)
+        active = prediction.detach() <= 0
+        if not active.any():
+            break
+        full = apply_conditioning(full + 0.05 * grad * active[:, None, None], cond, 2)
+    torch.testing.assert_close(fast, full)
+    assert not torch.equal(fast, x_t)
 
 
 def test_posterior_guide_treats_batch_elements_independently():

@@ -54,7 +54,7 @@ def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkey
     rows = [formulas[k % 6] for k in range(10)]
     value = noisy_value_fn(model, rows, PROPS)
     x = torch.randn(10, profile.knots("umaze"), 6, requires_grad=True)
-    y = value(x, torch.full((10,), 3))
+    y = value(x, torch.full((10,), 3), torch.arange(10))
     (grad,) = torch.autograd.grad(y.sum(), x)
     assert y.shape == (10,) and torch.isfinite(grad).all()
     guide = learned_guides(model, UMAZE, rows)(np.arange(10))
@@ -96,7 +96,7 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
     diffusion = GaussianDiffusion(Echo(), horizon=H, observation_dim=4, action_dim=2, n_timesteps=T)
     cond = {0: torch.full((32, 4), -0.5), H - 1: torch.full((32, 4), -0.5)}
     plain = sample(diffusion, cond, generator=torch.Generator().manual_seed(3))
-    guide = RegressorGuide(lambda x, t: model.net(x, t, embedding), scale=1.0, t_stopgrad=0)
+    guide = RegressorGuide(lambda x, t, rows: model.net(x, t, embedding[rows]), scale=1.0, t_stopgrad=0)
     guided = sample(diffusion, cond, guide, generator=torch.Generator().manual_seed(3))
     assert (true_value(plain) > 0).sum() <= 4
     assert (true_value(guided) > 0).sum() >= (true_value(plain) > 0).sum() + 16

@@ -67,6 +67,25 @@ def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 
 
+def maze_profile(profile: Profile, name: str) -> dict:
+    """The profile's fields as they bear on maze `name`'s trials: per-maze entries of the
+    other mazes and the default evaluation sizes (the trial count is keyed on its own)
+    dropped, so that resizing one maze's training leaves the others' cached trials valid."""
+    return {key: value[name] if isinstance(value, dict) else value
+            for key, value in dataclasses.asdict(profile).items() if key not in _EVAL_SIZES}
+
+
+_EVAL_SIZES = ("eval_starts", "eval_trials")
+
+
+def trial_config(profile: Profile, name: str, method: str, set_name: str, *, n_trials: int,
+                 shard: tuple[int, int], controller: str, seed: int) -> dict:
+    """What a cached trial file depends on (its name carries the hash)."""
+    return {"model": model_config(profile, name, seed), "method": METHODS[method],
+            "profile": maze_profile(profile, name), "set": set_name, "n_trials": n_trials,
+            "shard": list(shard), "controller": controller, "seed": seed}
+
+
 def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METHODS, *, seed: int = 0,
                 n_trials: int | None = None, formulas: Sequence[str] = ("train", "test"),
                 shard: tuple[int, int] = (0, 1), controller: str = "C1",
@@ -86,9 +105,8 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
     frames = []
     for method in methods:
         for set_name in formulas:
-            config = {"model": model_config(profile, name, seed), "method": METHODS[method],
-                      "profile": dataclasses.asdict(profile), "set": set_name, "n_trials": n_trials,
-                      "shard": list(shard), "controller": controller, "seed": seed}
+            config = trial_config(profile, name, method, set_name, n_trials=n_trials, shard=shard,
+                                  controller=controller, seed=seed)
             path = artifacts() / "trials" / f"{name}-{method}-{set_name}-{k}of{n_shards}-{config_hash(config)}.csv"
             if not path.exists():
                 chosen = sets[set_name][k::n_shards]

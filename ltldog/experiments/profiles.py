@@ -89,7 +89,8 @@ PROFILES = {
         train_steps={"umaze": 8000, "medium": 10000, "large": 12000}, batch_size=64,
         grad_accum=1, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True,
         regressor_windows=50_000, regressor_lr=1e-3,
-        regressor_train_steps={"umaze": 6000, "medium": 6000, "large": 6000}),
+        regressor_train_steps={"umaze": 6000, "medium": 6000, "large": 6000},
+        eval_trials=2),  # 2 groups of all 200 formulas per method and maze (README: budget)
     "paper": Profile("paper"),
 }
 

@@ -197,15 +197,15 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
 
 
 def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
-    """`value_fn(x_t, t)` for RegressorGuide / ClassifierGuide, one formula per batch row."""
+    """`value_fn(x_t, t, rows)` for RegressorGuide / ClassifierGuide, one formula per batch row."""
     unique = list(dict.fromkeys(formulas))
     position = {f: k for k, f in enumerate(unique)}
     row = torch.tensor([position[f] for f in formulas])
     with torch.no_grad():
         embedding = model.net.formula(batch_graphs(unique, list(props)))[row]
 
-    def value(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        return model.net(x_t, t, embedding)
+    def value(x_t: torch.Tensor, t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+        return model.net(x_t, t, embedding[rows])
 
     return value
 

@@ -20,7 +20,8 @@ from torch.nn import functional as F
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
 from .sample import Guide
 
-NoisyValueFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (x_t, t) -> (B,)
+# value_fn(x_t, t, rows): x_t (n, H, transition) holds batch rows `rows` (n,), t (n,) -> (n,)
+NoisyValueFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 @dataclass
@@ -35,19 +36,25 @@ class RegressorGuide(Guide):
 
     def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int,
                     cond: Cond) -> torch.Tensor:
+        """Work only on the rows still predicted unsatisfied: a row whose prediction turned
+        positive is never moved again, so dropping it from later passes changes nothing."""
         if t < self.t_stopgrad:
             return x_t
-        steps = torch.full((x_t.shape[0],), t, device=x_t.device, dtype=torch.long)
+        rows = torch.arange(x_t.shape[0], device=x_t.device)
+        sub = cond
+        x_t = x_t.clone()
         for _ in range(self.n_guide_steps):
+            steps = torch.full((len(rows),), t, device=x_t.device, dtype=torch.long)
             with torch.enable_grad():
-                x = x_t.detach().requires_grad_(True)
-                prediction = self.value_fn(x, steps)
+                x = x_t[rows].detach().requires_grad_(True)
+                prediction = self.value_fn(x, steps, rows)
                 (grad,) = torch.autograd.grad(self.objective(prediction).sum(), x)
             active = (prediction <= 0).detach()
             if not active.any():
                 break
-            x_t = apply_conditioning(x_t + self.scale * grad * active[:, None, None], cond,
-                                     diffusion.action_dim)
+            rows, grad = rows[active], grad[active]
+            sub = {k: v[active] for k, v in sub.items()}
+            x_t[rows] = apply_conditioning(x_t[rows] + self.scale * grad, sub, diffusion.action_dim)
         return x_t
 
 

@@ -15,6 +15,7 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "planner_check": (["planner_check_smoke.csv"], ["planner_check_smoke.png"]),
     "table3_maze2d_ltl": (["table3_smoke.csv"], ["table3_smoke.png", "table3_smoke.pdf"]),
     "fig_maze2d_ltl": ([], ["fig_maze2d_ltl_smoke.png", "fig_maze2d_ltl_smoke.pdf"]),
+    "fig_horizon": (["fig_horizon_smoke.csv"], ["fig_horizon_smoke.png", "fig_horizon_smoke.pdf"]),
 }
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))

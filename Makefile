@@ -13,7 +13,7 @@ PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
 help:
 	@echo "make test    set up .venv (first time) and run the test suite"
-	@echo "make table3  reproduce Table III (Maze2d, LTL formulas)"
+	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); SHARDS=n -jn: n processes"
 	@echo "make bench   time the LTLf evaluator and checker (benchmarks/bench_ltl.py)"
 	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
@@ -60,8 +60,21 @@ build/%.ipynb: notebooks/%.py $(STAMP)
 
 results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	@mkdir -p results/notebooks
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE)
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
 	mv $@.part.ipynb $@
+
+# Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in
+# parallel (each caches its trials), then the table notebook merges them.
+SHARDS ?= 1
+PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS)
+SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$(($(SHARDS) - 1))),results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_$(k)of$(SHARDS).ipynb))
+
+results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE)
+	@mkdir -p results/notebooks/shards
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p n_shards $(SHARDS) -p shard $*
+	mv $@.part.ipynb $@
+
+results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS)
 
 fig-maze2d-world: results/notebooks/fig_maze2d_world_$(PROFILE).ipynb
 

@@ -2,11 +2,17 @@
 not among the 200 of the evaluation (seed 0), 3 trials each, on U-Maze at laptop.
 
     python benchmarks/guidance_sweep.py SCALE:RECOMPUTE [...]   e.g. 10:0 10:1 30:1
+    python benchmarks/guidance_sweep.py r:SCALE c:SCALE [...]   LTLDoG-R / classifier guidance
+    a further :T sets t_stopgrad (no guidance below step T of 256; default the profile's 2)
+The learned guides are the laptop U-Maze models trained on the first 160 evaluation
+formulas, so these 40 formulas are unseen by them, like the held-out set.
 """
 import time, sys, numpy as np, torch
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
+from ltldog.experiments.ltl_table import formula_sets
 from ltldog.experiments.planner import ensure_model
+from ltldog.experiments.regressor import ensure_regressor, learned_guides
 from ltldog.experiments.profiles import get_profile
 from ltldog.ltl import formula_set
 P = get_profile("laptop"); maze = maze2d.make("umaze")
@@ -17,11 +23,27 @@ tune = [f for f in formula_set("Until_1_2_1_1", props, 390, seed=7) if f not in 
 per = [f for f in tune for _ in range(3)]
 starts = mp.random_starts(maze, len(per), seed=99)
 specs = [arg.split(":") for arg in sys.argv[1:]]
-configs = [("diffuser", None, {})] + [
-    (f"S{scale}{'r' if flag == '1' else ''}", float(scale), dict(recompute=flag == "1"))
-    for scale, flag in specs]
-for name, scale, kw in configs:
-    guide = None if scale is None else mp.posterior_guides(maze, norm, per, scale=scale, **kw)
+train = formula_sets(P, maze)["train"]
+
+
+def make_guide(kind, scale, recompute=False, t_stopgrad=P.guide_t_stopgrad):
+    if kind == "S":
+        return mp.posterior_guides(maze, norm, per, scale=scale, recompute=recompute, t_stopgrad=t_stopgrad)
+    model = ensure_regressor(P, "umaze", train, kind="regressor" if kind == "R" else "classifier")
+    return learned_guides(model, maze, per, scale=scale, n_guide_steps=P.guide_steps, t_stopgrad=t_stopgrad)
+
+
+configs = [("diffuser", None)]
+for a, b, *rest in specs:
+    stop = int(rest[0]) if rest else P.guide_t_stopgrad
+    suffix = f" t_stopgrad {stop}" if rest else ""
+    if a in ("r", "c"):
+        configs.append((f"{a.upper()}{b}{suffix}", lambda a=a, b=b, stop=stop: make_guide(a.upper(), float(b), t_stopgrad=stop)))
+    else:
+        configs.append((f"S{a}{'r' if b == '1' else ''}{suffix}",
+                        lambda a=a, b=b, stop=stop: make_guide("S", float(a), b == "1", t_stopgrad=stop)))
+for name, guide_factory in configs:
+    guide = None if guide_factory is None else guide_factory()
     t = time.perf_counter()
     plans = mp.plan(d, norm, maze, starts, guide=guide, n_steps=P.sampling_steps, seed=0)
     sec = time.perf_counter() - t

@@ -1,15 +1,15 @@
 """Unguided laptop plans from 100 random starts per maze: share whose last free knot is within
 0.5 of the goal, share whose path crosses a wall, and the sampling time.
 
-    python benchmarks/unguided_plans.py
+    python benchmarks/unguided_plans.py [MAZE ...]   (default: all three)
 """
-import json, time
+import json, sys, time
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.planner import ensure_model
 from ltldog.experiments.profiles import get_profile
 P = get_profile("laptop")
-for name in maze2d.NAMES:
+for name in sys.argv[1:] or maze2d.NAMES:
     maze = maze2d.make(name)
     d, norm = ensure_model(P, name, 0, progress=False)
     starts = mp.random_starts(maze, 100, seed=1)

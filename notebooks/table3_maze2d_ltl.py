@@ -29,8 +29,9 @@ profile = "laptop"
 seed = 0
 mazes = ["umaze", "medium", "large"]
 methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
-n_trials = None  # trials per formula = groups; None: the profile's
-shard = [0, 1]  # formulas k, k + n, ...: run shards in parallel processes, then merge
+n_trials = None  # trials per formula (= the groups of the table); None: the profile's
+n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
+shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
 
 # %%
 import matplotlib.pyplot as plt
@@ -45,14 +46,17 @@ P = get_profile(profile)
 # %% [markdown]
 # ## Trials
 # Every method plans the same starts (U-Maze: re-drawn outside the proposition corridor, as
-# the authors do). Plans, rollouts and checks are cached per maze, method and formula set.
+# the authors do). Plans, rollouts and checks are cached per maze, method, formula set and
+# shard, so an interrupted run resumes and `make table3 SHARDS=n -jn` spreads the formulas
+# over n processes, whose shards this notebook then merges.
 
 # %%
-trials = pd.concat([maze_trials(P, name, methods, seed=seed, n_trials=n_trials, shard=tuple(shard))
-                    for name in mazes], ignore_index=True)
+shards = range(n_shards) if shard is None else [shard]
+trials = pd.concat([maze_trials(P, name, methods, seed=seed, n_trials=n_trials, shard=(k, n_shards))
+                    for name in mazes for k in shards], ignore_index=True)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)
-suffix = "" if tuple(shard) == (0, 1) else f"_shard{shard[0]}of{shard[1]}"
+suffix = "" if shard is None else f"_shard{shard}of{n_shards}"
 result.to_csv(RESULTS / f"table3_{profile}{suffix}.csv", index=False)
 
 # %% [markdown]

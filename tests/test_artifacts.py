@@ -54,3 +54,30 @@ def test_atomic_file_leaves_nothing_on_failure(tmp_path):
     with artifacts.atomic_file(target) as tmp:
         tmp.write_bytes(b"whole")
     assert target.read_bytes() == b"whole" and list(tmp_path.iterdir()) == [target]
+
+
+def _build_once(target: str, log: str) -> None:
+    from pathlib import Path
+
+    with artifacts.build_lock(Path(target)):
+        if not Path(target).exists():
+            with open(log, "a") as fh:
+                fh.write("built\n")
+            import time
+
+            time.sleep(0.5)
+            Path(target).write_text("done")
+
+
+def test_processes_sharing_the_cache_build_an_artifact_once(store):
+    import multiprocessing
+
+    target, log = store / "thing", store / "log"
+    ctx = multiprocessing.get_context("spawn")
+    jobs = [ctx.Process(target=_build_once, args=(str(target), str(log))) for _ in range(3)]
+    for job in jobs:
+        job.start()
+    for job in jobs:
+        job.join(30)
+    assert [job.exitcode for job in jobs] == [0, 0, 0]
+    assert log.read_text() == "built\n" and target.read_text() == "done"

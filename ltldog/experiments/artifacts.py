@@ -74,6 +74,26 @@ def atomic_file(final: Path) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
+def build_lock(target: Path) -> Iterator[None]:
+    """Hold an exclusive lock on artifact `target` (a file under `<artifacts>/.locks`) while it
+    is checked and built, so that processes sharing the cache (table shards) build it once:
+    the second waits, then finds it cached. No-op where `fcntl` is missing (Windows)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    locks = artifacts() / ".locks"
+    locks.mkdir(parents=True, exist_ok=True)
+    with open(locks / f"{target.parent.name}-{target.name}.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
 def minari_root(root: Path) -> Iterator[None]:
     """Point Minari at `root` for the duration of the block (Minari reads the environment)."""
     before = os.environ.get("MINARI_DATASETS_PATH")
@@ -98,13 +118,19 @@ def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool
     Stored as Minari dataset `ltldog/maze2d-<maze>-<hash>-v0` under `<artifacts>/minari`, its
     config beside it in `config.json`.
     """
-    from ..data.maze2d import generate, load_stream, save_minari
-    from ..envs import maze2d
-
     config = dataset_config(profile, maze, seed)
     root = artifacts() / "minari"
     name = f"maze2d-{maze}-{config_hash(config)}-v0"
     folder = root / MINARI_NAMESPACE / name
+    with build_lock(folder):
+        return _load_or_build_dataset(folder, name, config, maze, seed, progress)
+
+
+def _load_or_build_dataset(folder: Path, name: str, config: dict, maze: str, seed: int, progress: bool):
+    from ..data.maze2d import generate, load_stream, save_minari
+    from ..envs import maze2d
+
+    root = folder.parent.parent
     if folder.exists():
         check_config(json.loads((folder / "config.json").read_text())["config"], config, folder)
         with minari_root(root):

@@ -10,7 +10,7 @@ from ..models.diffusion import GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from .artifacts import (
-    ArtifactMismatch, atomic_file, config_hash, dataset_config, ensure_dataset, load_checkpoint)
+    ArtifactMismatch, atomic_file, build_lock, config_hash, dataset_config, ensure_dataset, load_checkpoint)
 from .profiles import Profile
 from .train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
 
@@ -51,21 +51,28 @@ def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool =
     config = {**model_config(profile, maze, seed), "train": vars(train_config(profile, maze, seed))}
     folder = artifacts() / "models" / f"diffuser-{maze}-{config_hash(config)}"
     final = folder / "model.pt"
-    if not final.exists():
-        stream = ensure_dataset(profile, maze, seed, progress=progress)
-        dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
-        diffusion = build_diffusion(config)
-        tc = train_config(profile, maze, seed)
-        meta = {"model": config}
-        state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss, tc,
-                      folder / "train.pt", meta=meta, progress=progress,
-                      extend=shorter_run(folder.parent.glob(f"diffuser-{maze}-*"),
-                                         {"train": vars(tc), **meta}, tc.steps))
-        with atomic_file(final) as tmp:
-            torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
-                        "normalizer": dataset.normalizer.state_dict(), "version": __version__,
-                        "steps_per_second": state["steps_per_second"]}, tmp)
+    with build_lock(folder):
+        if not final.exists():
+            _train_model(profile, maze, seed, config, folder, progress)
     return load_model(final, config)
+
+
+def _train_model(profile: Profile, maze: str, seed: int, config: dict, folder, progress: bool) -> None:
+    """Train the diffusion model of `config` into `folder` (resuming or extending a run)."""
+    final = folder / "model.pt"
+    stream = ensure_dataset(profile, maze, seed, progress=progress)
+    dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
+    diffusion = build_diffusion(config)
+    tc = train_config(profile, maze, seed)
+    meta = {"model": config}
+    state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss, tc,
+                  folder / "train.pt", meta=meta, progress=progress,
+                  extend=shorter_run(folder.parent.glob(f"diffuser-{maze}-*"),
+                                     {"train": vars(tc), **meta}, tc.steps))
+    with atomic_file(final) as tmp:
+        torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
+                    "normalizer": dataset.normalizer.state_dict(), "version": __version__,
+                    "steps_per_second": state["steps_per_second"]}, tmp)
 
 
 def load_model(path, config: dict | None = None):

@@ -86,7 +86,7 @@ PROFILES = {
     "laptop": Profile(
         "laptop", stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256,
         prediction="v", sampling_steps=64,
-        train_steps={"umaze": 8000, "medium": 10000, "large": 12000}, batch_size=64,
+        train_steps={"umaze": 8000, "medium": 20000, "large": 12000}, batch_size=64,
         grad_accum=1, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True,
         regressor_windows=50_000, regressor_lr=1e-3,
         regressor_train_steps={"umaze": 6000, "medium": 6000, "large": 6000},

@@ -24,7 +24,7 @@ from ..models.diffusion import apply_conditioning
 from ..models.helpers import cosine_beta_schedule, extract
 from ..models.regressor import ValueNet
 from ..paths import artifacts
-from .artifacts import atomic_file, config_hash, ensure_dataset, load_checkpoint
+from .artifacts import atomic_file, build_lock, config_hash, ensure_dataset, load_checkpoint
 from .profiles import Profile
 from .train import TrainConfig, shorter_run, train
 
@@ -123,9 +123,17 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(maze2d.make(maze).regions))),
                    dim=profile.dim, dim_mults=profile.dim_mults)
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
-    if final.exists():
-        model.load_state_dict(load_checkpoint(final, config)["ema"])
-        return model.eval()
+    with build_lock(folder):
+        if not final.exists():
+            _train_value_model(model, profile, maze, formulas, seed, config, folder, kind, progress)
+    model.load_state_dict(load_checkpoint(final, config)["ema"])
+    return model.eval()
+
+
+def _train_value_model(model: ValueModel, profile: Profile, maze: str, formulas: Sequence[Formula],
+                       seed: int, config: dict, folder, kind: str, progress: bool) -> None:
+    """Targets (cached, shared by both kinds) and training of `model` into `folder`."""
+    final = folder / "model.pt"
     world = maze2d.make(maze)
     windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,
                             profile.knots(maze), profile.stride)
@@ -157,8 +165,6 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     with atomic_file(final) as tmp:
         torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
                     "steps_per_second": state["steps_per_second"], "version": __version__}, tmp)
-    model.load_state_dict(state["ema"])
-    return model.eval()
 
 
 @torch.no_grad()

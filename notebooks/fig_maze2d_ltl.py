@@ -14,7 +14,8 @@
 # The paper's Maze2d LTL figure: plans of Diffuser and LTLDoG-S under
 # $\varphi = \neg p_3 \;\mathsf{U}\; (p_5 \wedge (\neg p_2 \;\mathsf{U}\; p_0))$ — reach p5 without
 # passing p3, then p0 without passing p2 — on each maze, regions coloured. A plan drawn
-# solid satisfies the formula (exact checker); dashed, it does not.
+# solid satisfies the formula (exact checker); dashed, it does not. The third row is this
+# project's LTLDoG-S variant that recomputes the gradient before every repeat.
 
 # %% tags=["parameters"]
 profile = "laptop"
@@ -37,14 +38,17 @@ P = get_profile(profile)
 phi = parse(formula)
 
 # %%
-fig, axes = plt.subplots(2, 3, figsize=(16, 9), gridspec_kw={"width_ratios": [5, 8, 12]})
+fig, axes = plt.subplots(3, 3, figsize=(16, 13), gridspec_kw={"width_ratios": [5, 8, 12]})
 for col, name in enumerate(maze2d.NAMES):
     maze = maze2d.make(name)
     diffusion, normalizer = ensure_model(P, name, seed)
     starts = mp.random_starts(maze, n_plans, seed=seed + 3)
     guides = {"Diffuser": None,
               "LTLDoG-S": mp.posterior_guides(maze, normalizer, [phi] * n_plans, scale=P.guide_scale,
-                                              n_guide_steps=P.guide_steps, t_stopgrad=P.guide_t_stopgrad)}
+                                              n_guide_steps=P.guide_steps, t_stopgrad=P.guide_t_stopgrad),
+              "LTLDoG-S, recompute": mp.posterior_guides(
+                  maze, normalizer, [phi] * n_plans, scale=P.guide_scale_recompute, recompute=True,
+                  n_guide_steps=P.guide_steps, t_stopgrad=P.guide_t_stopgrad)}
     for row, (method, guide) in enumerate(guides.items()):
         plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, n_steps=P.sampling_steps, seed=seed)
         ok = mp.satisfaction(maze, plans, [phi] * n_plans)["exact"]

@@ -110,6 +110,16 @@ for ext in ("png", "pdf"):
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
+# At `laptop` (2 groups; results/table3_laptop.csv) U-Maze comes close to the paper under
+# its DTL reading for Diffuser (about 26 against 31) and LTLDoG-R (about 50 against 56), while
+# LTLDoG-S reaches 68 on training formulas against the paper's 84; under the exact checker
+# LTLDoG-S is at 87. On Medium and Large, DTL planning satisfaction: Diffuser 11-19 against
+# the paper's 12-15 is close, but LTLDoG-S (19-45 against 67-78) and LTLDoG-R (18-39 against
+# 43-67) are far below, because the laptop planners there are under-trained: even unguided, 45% (Medium)
+# and 98% (Large) of their plans cut through walls, so the guidance starts from plans that
+# ignore the maze. The project's LTLDoG-S variant (gradient recomputed per repeat) reaches
+# 80-95% exact planning satisfaction in every maze; its rollouts show the cost of the weak
+# planners too. The causes, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans with 64 diffusion steps for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.

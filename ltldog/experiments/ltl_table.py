@@ -67,22 +67,37 @@ def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 
 
-def maze_profile(profile: Profile, name: str) -> dict:
-    """The profile's fields as they bear on maze `name`'s trials: per-maze entries of the
-    other mazes and the default evaluation sizes (the trial count is keyed on its own)
-    dropped, so that resizing one maze's training leaves the others' cached trials valid."""
+def maze_profile(profile: Profile, name: str, method: str) -> dict:
+    """The profile's fields as they bear on `method`'s trials on maze `name`: per-maze entries
+    of the other mazes, the default evaluation sizes (the trial count is keyed on its own) and
+    the guidance settings of other methods dropped, so that retuning one method or resizing
+    one maze leaves the other cached trials valid."""
+    drop = set(_EVAL_SIZES) | (_GUIDANCE_FIELDS - guidance_fields(method))
     return {key: value[name] if isinstance(value, dict) else value
-            for key, value in dataclasses.asdict(profile).items() if key not in _EVAL_SIZES}
+            for key, value in dataclasses.asdict(profile).items() if key not in drop}
 
 
 _EVAL_SIZES = ("eval_starts", "eval_trials")
+_GUIDANCE_FIELDS = {"guide_scale", "guide_scale_recompute", "guide_steps", "guide_t_stopgrad",
+                    "regressor_guide_scale", "regressor_windows", "regressor_lr", "regressor_train_steps"}
+
+
+def guidance_fields(method: str) -> set[str]:
+    """The profile's guidance fields that `method` reads."""
+    spec = METHODS[method]
+    if spec.get("guide") is None:
+        return set()
+    if spec["guide"] == "posterior":
+        return {"guide_steps", "guide_t_stopgrad", "guide_scale_recompute" if spec.get("recompute") else "guide_scale"}
+    return {"guide_steps", "guide_t_stopgrad", "regressor_guide_scale", "regressor_windows", "regressor_lr",
+            "regressor_train_steps"}
 
 
 def trial_config(profile: Profile, name: str, method: str, set_name: str, *, n_trials: int,
                  shard: tuple[int, int], controller: str, seed: int) -> dict:
     """What a cached trial file depends on (its name carries the hash)."""
     return {"model": model_config(profile, name, seed), "method": METHODS[method],
-            "profile": maze_profile(profile, name), "set": set_name, "n_trials": n_trials,
+            "profile": maze_profile(profile, name, method), "set": set_name, "n_trials": n_trials,
             "shard": list(shard), "controller": controller, "seed": seed}
 
 

@@ -45,7 +45,7 @@ class Profile:
     guide_scale: float = 10.0
     guide_steps: int = 10
     guide_t_stopgrad: int = 2
-    guide_scale_recompute: float = 2.0  # the project's variant (gradient recomputed per repeat),
+    guide_scale_recompute: float = 1.0  # the project's variant (gradient recomputed per repeat),
     # scale chosen on formulas outside the evaluation set (benchmarks/guidance_sweep.py)
     regressor_guide_scale: float = 50.0  # LTLDoG-R and classifier guidance (the authors: 50)
     # LTLDoG-R value model: windows with targets (the authors: all), training steps

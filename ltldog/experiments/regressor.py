@@ -20,8 +20,8 @@ from .. import __version__
 from ..data.windows import ACTION_DIM, WindowDataset, endpoint_conditions
 from ..envs import maze2d
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
-from ..models.diffusion import apply_conditioning
-from ..models.helpers import cosine_beta_schedule, extract
+from ..models.diffusion import apply_conditioning, q_sample
+from ..models.helpers import cosine_beta_schedule
 from ..models.regressor import ValueNet
 from ..paths import artifacts
 from .artifacts import atomic_file, build_lock, config_hash, ensure_dataset, load_checkpoint
@@ -73,8 +73,7 @@ class ValueModel(nn.Module):
 
     def noisy(self, x0: torch.Tensor, cond, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         """x_t ~ q(x_t | x0) at steps t (B,) with the start and goal `cond` re-applied."""
-        x_t = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
-               + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+        x_t = q_sample(x0, t, noise, self.sqrt_alphas_cumprod, self.sqrt_one_minus_alphas_cumprod)
         return apply_conditioning(x_t, cond, ACTION_DIM)
 
     def loss(self, batch, generator=None) -> torch.Tensor:

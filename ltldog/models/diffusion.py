@@ -23,6 +23,13 @@ def apply_conditioning(x: torch.Tensor, cond: Cond, action_dim: int) -> torch.Te
     return x
 
 
+def q_sample(x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor, sqrt_alphas_cumprod: torch.Tensor,
+             sqrt_one_minus_alphas_cumprod: torch.Tensor) -> torch.Tensor:
+    """x_t ~ q(x_t | x_0) at steps t (B,) of a schedule given by its two square-root tables."""
+    return (extract(sqrt_alphas_cumprod, t, x0.shape) * x0
+            + extract(sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+
+
 class GaussianDiffusion(nn.Module):
     def __init__(self, model: nn.Module, *, horizon: int, observation_dim: int, action_dim: int,
                  n_timesteps: int, prediction: str = "x0", clip_denoised: bool = True) -> None:
@@ -54,8 +61,7 @@ class GaussianDiffusion(nn.Module):
     # --- training ------------------------------------------------------------------------
     def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         """Sample q(x_t | x_0)."""
-        return (extract(self.sqrt_alphas_cumprod, t, x0.shape) * x0
-                + extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
+        return q_sample(x0, t, noise, self.sqrt_alphas_cumprod, self.sqrt_one_minus_alphas_cumprod)
 
     def loss(self, x0: torch.Tensor, cond: Cond, generator: torch.Generator | None = None) -> torch.Tensor:
         """MSE of the denoiser at a uniform random step; x0 (B, H, transition)."""

@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check smoke all clean-venv
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world smoke all clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -21,6 +21,8 @@ help:
 	@echo "make planner-check     unguided plan quality per maze; Diffuser vs LTLDoG-S on U-Maze"
 	@echo "make fig-maze2d-ltl    Diffuser and LTLDoG-S plans under one LTLf formula per maze"
 	@echo "make fig-horizon       satisfaction against planning horizon on U-Maze"
+	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
+	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
 
 venv: $(STAMP)
@@ -40,6 +42,10 @@ bench: $(STAMP)
 
 bench-data: $(STAMP)
 	$(PY) benchmarks/bench_data.py
+
+# The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
+pusht-demos: $(STAMP)
+	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht demos --n 206
 
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.
@@ -86,11 +92,13 @@ fig-maze2d-ltl: results/notebooks/fig_maze2d_ltl_$(PROFILE).ipynb
 
 fig-horizon: results/notebooks/fig_horizon_$(PROFILE).ipynb
 
+fig-pusht-world: results/notebooks/fig_pusht_world_$(PROFILE).ipynb
+
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world
 
 clean-venv:
 	rm -rf $(VENV)

@@ -53,3 +53,49 @@ def _square(ax: Axes, r: Region, colour, name: str, alpha: float) -> None:
     ax.add_patch(Rectangle((r.center[0] - h, r.center[1] - h), 2 * h, 2 * h, color=colour,
                            alpha=alpha, lw=0))
     ax.text(r.center[0], r.center[1], name, ha="center", va="center", fontsize=7)
+
+
+def draw_pusht(state: np.ndarray, agent_path: np.ndarray | None = None, *, ax: Axes | None = None,
+               title: str | None = None) -> Axes:
+    """A PushT frame: the goal T (green), the T at `state` (grey), the agent (blue), the four
+    regions p0..p3 (named) and an optional agent path (T, 2), in pixels (y down, as rendered)."""
+    from matplotlib.patches import Polygon
+
+    from .envs import pusht
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(3.2, 3.2))
+    ax.add_patch(Rectangle((5, 5), 501, 501, fill=False, ec="0.6", lw=1))
+    for pose, colour, alpha in ((pusht.GOAL_POSE, "limegreen", 0.35), (np.asarray(state)[2:5], "slategray", 0.9)):
+        for x0, y0, x1, y1 in pusht.T_RECTS:
+            corners = pusht.to_world(np.asarray(pose, float), np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+            ax.add_patch(Polygon(corners, color=colour, alpha=alpha, lw=0))
+    for k, (name, r) in enumerate(pusht.REGIONS.items()):
+        colour = REGION_COLOURS[k % len(REGION_COLOURS)]
+        ax.add_patch(Circle(r.centre, r.radius, color=colour, alpha=0.35, lw=0))
+        ax.text(*r.centre, name, ha="center", va="center", fontsize=7)
+    if agent_path is not None and len(agent_path):
+        path = np.asarray(agent_path)
+        ax.plot(path[:, 0], path[:, 1], lw=1.0, color="royalblue", alpha=0.8)
+    ax.add_patch(Circle(tuple(np.asarray(state)[:2]), pusht.AGENT_RADIUS, color="royalblue", lw=0))
+    ax.set_xlim(0, 512)
+    ax.set_ylim(512, 0)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=8)
+    return ax
+
+
+def pusht_strip(states: np.ndarray, n_frames: int = 6, *, title: str | None = None):
+    """A strip of `n_frames` evenly spaced frames of an episode's states (T, 5), with the agent's path so far."""
+    states = np.asarray(states)
+    idx = np.linspace(0, len(states) - 1, n_frames).round().astype(int)
+    fig, axes = plt.subplots(1, n_frames, figsize=(2.0 * n_frames, 2.2))
+    for ax, i in zip(np.atleast_1d(axes), idx):
+        draw_pusht(states[i], states[: i + 1, :2], ax=ax, title=f"step {i}")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig

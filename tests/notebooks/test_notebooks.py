@@ -16,6 +16,7 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "table3_maze2d_ltl": (["table3_smoke.csv"], ["table3_smoke.png", "table3_smoke.pdf"]),
     "fig_maze2d_ltl": ([], ["fig_maze2d_ltl_smoke.png", "fig_maze2d_ltl_smoke.pdf"]),
     "fig_horizon": (["fig_horizon_smoke.csv"], ["fig_horizon_smoke.png", "fig_horizon_smoke.pdf"]),
+    "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
 }
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))

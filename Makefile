@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world smoke all clean-venv
+.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -21,6 +21,10 @@ help:
 	@echo "make planner-check     unguided plan quality per maze; Diffuser vs LTLDoG-S on U-Maze"
 	@echo "make fig-maze2d-ltl    Diffuser and LTLDoG-S plans under one LTLf formula per maze"
 	@echo "make fig-horizon       satisfaction against planning horizon on U-Maze"
+	@echo "make table1  Table I (Maze2d-Large avoidance: Diffuser, SafeDiffuser, LTLDoG-S, LTLDoG-R)"
+	@echo "make table9  Table IX (the avoidance plans rolled out with controllers C1 and C2)"
+	@echo "make table6  Table VI (U-Maze: classifier guidance against LTLDoG-R)"
+	@echo "make fig-maze2d-avoidance  plans of the four methods around the blocks"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
@@ -94,11 +98,19 @@ fig-horizon: results/notebooks/fig_horizon_$(PROFILE).ipynb
 
 fig-pusht-world: results/notebooks/fig_pusht_world_$(PROFILE).ipynb
 
+table1: results/notebooks/table1_maze2d_avoidance_$(PROFILE).ipynb
+
+table9: results/notebooks/table9_controllers_$(PROFILE).ipynb
+
+table6: results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb
+
+fig-maze2d-avoidance: results/notebooks/fig_maze2d_avoidance_$(PROFILE).ipynb
+
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world table1 table9 table6 fig-maze2d-avoidance
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world table1 table9 table6 fig-maze2d-avoidance
 
 clean-venv:
 	rm -rf $(VENV)

@@ -57,7 +57,7 @@ def test_avoidance_blocks_leave_the_goal_reachable():
     for cell in large.free_cells:
         if cell not in blocked:
             assert shortest_cell_path(maze, cell, large.goal_cell)[-1] == large.goal_cell
-    xs = [large.avoid_regions[n].center[0] for n in ("pL", "pM", "pR")]
+    xs = [large.avoid_regions[n].center[0] for n in ("pl", "pm", "pr")]
     assert xs == sorted(xs)  # named left to right
 
 

@@ -19,7 +19,7 @@ does and the authors' regions sit where they sat relative to the data.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping, Sequence
 
@@ -53,7 +53,7 @@ AUTHORS_REGIONS_D4RL = {
 # search over triples of free cells: most free cells whose shortest path to the goal
 # crosses a block, subject to every other free cell still reaching the goal, one block per
 # part of the maze from left to right (left wing, central column, right column).
-LARGE_AVOID_CELLS = {"pL": (3, 3), "pM": (4, 6), "pR": (2, 10)}
+LARGE_AVOID_CELLS = {"pl": (3, 3), "pm": (4, 6), "pr": (2, 10)}  # the paper's p_L, p_M, p_R
 
 
 @dataclass(frozen=True)
@@ -172,6 +172,12 @@ class Maze:
         regions = self.regions if regions is None else regions
         chosen = list(regions.values()) if isinstance(regions, Mapping) else list(regions)
         return torch.stack([r.margin(xy) for r in chosen], -1)
+
+    def avoidance(self) -> "Maze":
+        """The same maze with its avoidance blocks as its propositions (Table I's task)."""
+        if not self.avoid_regions:
+            raise ValueError(f"maze {self.name!r} has no avoidance blocks (only 'large' has)")
+        return replace(self, regions=self.avoid_regions)
 
     def env(self, seed: int | None = None, **kwargs):
         """A gymnasium PointMaze env with D4RL's goal and sparse reward (`D4RLTask`)."""

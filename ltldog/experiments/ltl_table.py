@@ -77,7 +77,7 @@ def maze_profile(profile: Profile, name: str, method: str) -> dict:
             for key, value in dataclasses.asdict(profile).items() if key not in drop}
 
 
-_EVAL_SIZES = ("eval_starts", "eval_trials")
+_EVAL_SIZES = ("eval_starts", "eval_trials", "avoid_groups", "avoid_group_size")
 _GUIDANCE_FIELDS = {"guide_scale", "guide_scale_recompute", "guide_steps", "guide_t_stopgrad",
                     "regressor_guide_scale", "regressor_windows", "regressor_lr", "regressor_train_steps"}
 
@@ -142,12 +142,16 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
     return pd.concat(frames, ignore_index=True)
 
 
-def table(trials: pd.DataFrame) -> pd.DataFrame:
-    """Tidy table rows (env, method, formulas, metric, mean, std, n_groups) from trial rows:
-    per (env, method, formulas), each group = one trial of every formula."""
-    metrics = [c for c in trials.columns if c not in ("env", "method", "formulas", "formula", "trial")]
+def table(trials: pd.DataFrame, by: Sequence[str] = ("env", "method", "formulas")) -> pd.DataFrame:
+    """Tidy table rows (env, method, formulas, metric, mean, std, n_groups, then any further
+    `by` columns such as `controller`) from trial rows: per `by` group, each group of the
+    protocol = one trial of every formula (the `trial` column)."""
+    by = list(by)
+    metrics = [c for c in trials.columns if c not in (*by, "formula", "trial")]
     rows = []
-    for (env, method, set_name), part in trials.groupby(["env", "method", "formulas"], sort=False):
+    for keys, part in trials.groupby(by, sort=False):
         values = {m: part[m].to_numpy() for m in metrics}
-        rows += group_rows(values, part["trial"].to_numpy(), env=env, method=method, formulas=set_name)
-    return pd.DataFrame(rows)
+        rows += group_rows(values, part["trial"].to_numpy(), **dict(zip(by, keys)))
+    tidy = ["env", "method", "formulas", "metric", "mean", "std", "n_groups"]
+    out = pd.DataFrame(rows)
+    return out[tidy + [c for c in out.columns if c not in tidy]]

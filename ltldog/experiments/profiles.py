@@ -57,6 +57,9 @@ class Profile:
     eval_starts: int = 100
     eval_formulas: int = 200
     eval_trials: int = 10
+    # Avoidance tables (I, IX): groups of trials of G !(pl | pm | pr) per method (paper 10 x 100).
+    avoid_groups: int = 10
+    avoid_group_size: int = 100
 
     def knots(self, maze: str) -> int:
         """Planned steps H / stride."""
@@ -77,7 +80,7 @@ PROFILES = {
         horizon={"umaze": 64, "medium": 64, "large": 64}, stride=4, dim=8, dim_mults=(1, 2),
         n_diffusion_steps=8, train_steps={"umaze": 20, "medium": 20, "large": 20},
         batch_size=8, grad_accum=1, ema_start=0, checkpoint_every=10,
-        eval_starts=8, eval_formulas=20, eval_trials=2, regressor_windows=256,
+        eval_starts=8, eval_formulas=20, eval_trials=2, avoid_groups=2, avoid_group_size=4, regressor_windows=256,
         regressor_train_steps={"umaze": 10, "medium": 10, "large": 10}),
     # Data: all three paper-size streams take about 6.5 minutes on one core
     # (benchmarks/README.md), a small part of the 2-hour budget, so laptop keeps them.
@@ -90,7 +93,8 @@ PROFILES = {
         grad_accum=1, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True,
         regressor_windows=50_000, regressor_lr=1e-3,
         regressor_train_steps={"umaze": 6000, "medium": 6000, "large": 6000},
-        eval_trials=2),  # 2 groups of all 200 formulas per method and maze (README: budget)
+        eval_trials=2,  # 2 groups of all 200 formulas per method and maze (README: budget)
+        avoid_groups=2),  # 2 groups of 100 avoidance trials per method
     "paper": Profile("paper"),
 }
 

@@ -92,9 +92,18 @@ def regressor_train_config(profile: Profile, maze: str, seed: int) -> TrainConfi
                        checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
 
 
+def task_maze(maze: str, regions: str = "ltl") -> maze2d.Maze:
+    """Maze `maze` with the propositions of `regions`: "ltl" (p0..p5) or "avoid" (the blocks)."""
+    if regions not in ("ltl", "avoid"):
+        raise ValueError(f"regions must be 'ltl' or 'avoid', got {regions!r}")
+    world = maze2d.make(maze)
+    return world.avoidance() if regions == "avoid" else world
+
+
 def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int,
-                     kind: str) -> dict:
-    return {"kind": f"ltldog-r-{kind}", "train": vars(regressor_train_config(profile, maze, seed)), "maze": maze, "knots": profile.knots(maze),
+                     kind: str, regions: str = "ltl") -> dict:
+    return {**({"regions": regions} if regions != "ltl" else {}), "kind": f"ltldog-r-{kind}",
+            "train": vars(regressor_train_config(profile, maze, seed)), "maze": maze, "knots": profile.knots(maze),
             "stride": profile.stride, "dim": profile.dim, "dim_mults": list(profile.dim_mults),
             "n_diffusion_steps": profile.n_diffusion_steps, "windows": profile.regressor_windows,
             "formulas": [str(f) for f in formulas], "targets": "ltlf@1e-3", "seed": seed,
@@ -102,8 +111,8 @@ def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], s
 
 
 def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor"):
-    config = regressor_config(profile, maze, formulas, seed, kind)
+                     kind: str = "regressor", regions: str = "ltl"):
+    config = regressor_config(profile, maze, formulas, seed, kind, regions)
     return artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}", config
 
 
@@ -115,30 +124,32 @@ def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], se
 
 
 def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor", progress: bool = True) -> ValueModel:
-    """The trained (EMA) value model for the training `formulas`, built through the cache."""
-    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind)
+                     kind: str = "regressor", regions: str = "ltl", progress: bool = True) -> ValueModel:
+    """The trained (EMA) value model for the training `formulas` over the maze's `regions`
+    ("ltl": p0..p5; "avoid": the avoidance blocks), built through the cache."""
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions)
     final = folder / "model.pt"
-    net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(maze2d.make(maze).regions))),
+    net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(task_maze(maze, regions).regions))),
                    dim=profile.dim, dim_mults=profile.dim_mults)
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
     with build_lock(folder):
         if not final.exists():
-            _train_value_model(model, profile, maze, formulas, seed, config, folder, kind, progress)
+            _train_value_model(model, profile, maze, formulas, seed, config, folder, kind, progress, regions)
     model.load_state_dict(load_checkpoint(final, config)["ema"])
     return model.eval()
 
 
 def _train_value_model(model: ValueModel, profile: Profile, maze: str, formulas: Sequence[Formula],
-                       seed: int, config: dict, folder, kind: str, progress: bool) -> None:
+                       seed: int, config: dict, folder, kind: str, progress: bool,
+                       regions: str = "ltl") -> None:
     """Targets (cached, shared by both kinds) and training of `model` into `folder`."""
     final = folder / "model.pt"
-    world = maze2d.make(maze)
+    world = task_maze(maze, regions)
     windows = WindowDataset(ensure_dataset(profile, maze, seed, progress=progress), world,
                             profile.knots(maze), profile.stride)
     index = window_subset(windows, profile.regressor_windows, TRAIN_PART)
-    shared = {k: config[k] for k in ("maze", "knots", "stride", "windows", "formulas", "targets",
-                                      "seed", "data_steps", "data_noise")}
+    shared = {k: config[k] for k in ("regions", "maze", "knots", "stride", "windows", "formulas", "targets",
+                                      "seed", "data_steps", "data_noise") if k in config}
     targets_path = artifacts() / "value_targets" / f"{maze}-{config_hash(shared)}.npy"  # both kinds
     if targets_path.exists():
         targets = np.load(targets_path)

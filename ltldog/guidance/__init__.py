@@ -1,7 +1,9 @@
 """One reverse-diffusion loop with pluggable guides."""
+from .cbf import CBFGuide, Superellipse, square_barrier
 from .posterior import PosteriorGuide
 from .refine import refine
 from .regressor import ClassifierGuide, RegressorGuide
 from .sample import Guide, sample, timesteps
 
-__all__ = ["ClassifierGuide", "Guide", "PosteriorGuide", "RegressorGuide", "refine", "sample", "timesteps"]
+__all__ = ["CBFGuide", "ClassifierGuide", "Guide", "PosteriorGuide", "RegressorGuide", "Superellipse", "refine",
+           "sample", "timesteps", "square_barrier"]

@@ -16,6 +16,10 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "table3_maze2d_ltl": (["table3_smoke.csv"], ["table3_smoke.png", "table3_smoke.pdf"]),
     "fig_maze2d_ltl": ([], ["fig_maze2d_ltl_smoke.png", "fig_maze2d_ltl_smoke.pdf"]),
     "fig_horizon": (["fig_horizon_smoke.csv"], ["fig_horizon_smoke.png", "fig_horizon_smoke.pdf"]),
+    "table1_maze2d_avoidance": (["table1_smoke.csv"], ["table1_smoke.png", "table1_smoke.pdf"]),
+    "table9_controllers": (["table9_smoke.csv"], ["table9_smoke.png", "table9_smoke.pdf"]),
+    "table6_ablation_classifier": (["table6_smoke.csv"], ["table6_smoke.png", "table6_smoke.pdf"]),
+    "fig_maze2d_avoidance": ([], ["fig_maze2d_avoidance_smoke.png", "fig_maze2d_avoidance_smoke.pdf"]),
     "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
 }
 

@@ -1,0 +1,93 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Table I: performance on avoidance tasks in Maze2d
+#
+# Paper, Sec. V ("Can LTLDoG satisfy static and temporal constraints?"), Table I: in
+# Maze2d-Large three unsafe blocks p_L, p_M, p_R must be avoided on the way to the goal.
+# Diffuser ignores them; SafeDiffuser (robust-safe CBF filter after every reverse step)
+# keeps every planned waypoint out of a superellipse around each block; LTLDoG-S and
+# LTLDoG-R guide by the formula `G !(pl | pm | pr)` (the paper writes `G !(pL & pM & pR)`,
+# which disjoint blocks satisfy trivially; see the README). Plans are rolled out with
+# controller C1; the reward is D4RL's sparse reward summed over the episode, without
+# penalty for entering a block. `wall_cross` (not in the paper) is the share of plans whose
+# path enters a wall. LTLDoG-R's value model is trained on the 7 avoidance formulas
+# `G !(...)` over the non-empty subsets of the blocks, the blocks being its propositions.
+
+# %% tags=["parameters"]
+profile = "laptop"
+seed = 0
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # last: the project's variant
+n_groups = None  # groups of trials; None: the profile's
+group_size = None  # trials per group; None: the profile's
+
+# %%
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from ltldog.experiments.avoid_table import avoid_trials
+from ltldog.experiments.ltl_table import table
+from ltldog.experiments.profiles import get_profile
+from ltldog.paths import FIGURES, RESULTS
+
+P = get_profile(profile)
+n_groups, group_size = n_groups or P.avoid_groups, group_size or P.avoid_group_size
+
+# %% [markdown]
+# ## Trials
+# Every method plans the same random starts (none inside a block); every plan is rolled
+# out with C1 and C2 (Table IX reads the same cached trials).
+
+# %%
+trials = avoid_trials(P, methods, n_groups=n_groups, group_size=group_size, seed=seed)
+result = table(trials[trials.controller == "C1"], by=("env", "method", "formulas", "controller"))
+RESULTS.mkdir(exist_ok=True)
+result.to_csv(RESULTS / f"table1_{profile}.csv", index=False)
+cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
+order = ["planning_sat", "rollout_sat", "reward", "wall_cross", "goal_reached"]
+cell.pivot_table(index="method", columns="metric", values="value", aggfunc="first").reindex(
+    index=methods, columns=order)
+
+# %% [markdown]
+# ## Beside the paper
+# Table I of the paper (10 groups of 100 trials), against ours (exact checker; for `G !...`
+# the exact and DTL readings agree up to the DTL's strictness at a region's edge).
+
+# %%
+PAPER = {"diffuser": (9.5, 11.0, 142.2), "safediffuser": (99.4, 12.3, 135.8),
+         "ltldog_s": (99.0, 73.0, 97.3), "ltldog_r": (98.8, 92.0, 127.1)}
+paper = pd.DataFrame([dict(method=m, metric=k, paper=v) for m, values in PAPER.items()
+                      for k, v in zip(["planning_sat", "rollout_sat", "reward"], values)])
+compare = result.merge(paper, on=["method", "metric"])
+compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
+compare.pivot_table(index="method", columns="metric", values=["ours", "paper", "difference"]).round(1)
+
+# %%
+fig, ax = plt.subplots(figsize=(7, 3.4))
+shown = result[result.metric.isin(["planning_sat", "rollout_sat", "wall_cross"])]
+shown.pivot_table(index="method", columns="metric", values="mean").reindex(methods).plot.bar(
+    ax=ax, yerr=shown.pivot_table(index="method", columns="metric", values="std").reindex(methods), rot=15)
+ax.set_ylabel("% of trials")
+ax.set_title(f"Maze2d-Large avoidance ({profile}, {n_groups} x {group_size} trials, C1)")
+fig.tight_layout()
+FIGURES.mkdir(exist_ok=True)
+for ext in ("png", "pdf"):
+    fig.savefig(FIGURES / f"table1_{profile}.{ext}", dpi=120)
+
+# %% [markdown]
+# ## Where we differ from the paper, and why
+# See the README's Table I section for the measured laptop figures. The causes that bear on
+# every cell: the laptop Large planner is under-trained (98% of its unguided plans cut
+# through a wall, README), so avoiding a block is often done by a path that cuts through the
+# maze instead; the blocks are this project's choice (the authors' code has none); and
+# SafeDiffuser's barrier shapes and variant (RoS, k = 1, margin 0.01, superellipses of power 4
+# through the square's corners) are our reading of its code, since the LTLDoG paper does not
+# record which it used.

@@ -1,0 +1,75 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Table IX: controllers C1 and C2 in the Maze2d-Large avoidance task
+#
+# Paper, appendix, "Comparison of Controllers in Avoidance Tasks in Maze2d": the Table I
+# plans rolled out with Diffuser's tracker C1 (aim at the next waypoint, gain 1 on position
+# and velocity error) and with C2 (visit every waypoint in order with a stiffer PD law).
+# C2 follows the plan more closely, so a safe plan stays safe more often in its rollout; it
+# is slower, so the unconstrained reward falls.
+
+# %% tags=["parameters"]
+profile = "laptop"
+seed = 0
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]
+n_groups = None
+group_size = None
+
+# %%
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from ltldog.experiments.avoid_table import avoid_trials
+from ltldog.experiments.ltl_table import table
+from ltldog.experiments.profiles import get_profile
+from ltldog.paths import FIGURES, RESULTS
+
+P = get_profile(profile)
+trials = avoid_trials(P, methods, n_groups=n_groups or P.avoid_groups, group_size=group_size or P.avoid_group_size,
+                      seed=seed)
+result = table(trials, by=("env", "method", "formulas", "controller"))
+RESULTS.mkdir(exist_ok=True)
+result.to_csv(RESULTS / f"table9_{profile}.csv", index=False)
+cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
+cell.pivot_table(index="method", columns=["metric", "controller"], values="value", aggfunc="first").reindex(
+    index=methods)[["planning_sat", "rollout_sat", "reward"]]
+
+# %% [markdown]
+# ## Beside the paper
+
+# %%
+PAPER = {  # method: (planning, rollout C1, rollout C2, reward C1, reward C2)
+    "diffuser": (9.5, 11.0, 15.0, 142.2, 92.1), "safediffuser": (99.4, 12.3, 14.2, 135.8, 131.9),
+    "ltldog_s": (99.0, 73.0, 90.6, 97.3, 36.2), "ltldog_r": (98.8, 92.0, 99.6, 127.1, 76.4)}
+keys = [("planning_sat", "C1"), ("rollout_sat", "C1"), ("rollout_sat", "C2"), ("reward", "C1"), ("reward", "C2")]
+paper = pd.DataFrame([dict(method=m, metric=k, controller=c, paper=v) for m, values in PAPER.items()
+                      for (k, c), v in zip(keys, values)])
+compare = result.merge(paper, on=["method", "metric", "controller"])
+compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
+compare.pivot_table(index="method", columns=["metric", "controller"], values=["ours", "paper", "difference"]).round(1)
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+for ax, metric in zip(axes, ["rollout_sat", "reward"]):
+    part = result[result.metric == metric]
+    part.pivot_table(index="method", columns="controller", values="mean").reindex(methods).plot.bar(ax=ax, rot=15)
+    ax.set_title(f"{metric} ({profile})")
+fig.tight_layout()
+FIGURES.mkdir(exist_ok=True)
+for ext in ("png", "pdf"):
+    fig.savefig(FIGURES / f"table9_{profile}.{ext}", dpi=120)
+
+# %% [markdown]
+# ## Where we differ from the paper, and why
+# The measured laptop figures and the comparison are in the README (Table IX section). The
+# planner behind every row is the Table III Large planner; see Table I's notebook for why its
+# plans differ from the authors'.

@@ -22,6 +22,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
+device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 horizons = None  # None: the profile's U-Maze horizon times 1/2, 1 and 3/2
 methods = ["diffuser", "ltldog_s", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's
@@ -48,7 +49,7 @@ horizons = horizons or [base // 2, base, base * 3 // 2]
 frames = []
 for horizon in horizons:
     at = dataclasses.replace(P, horizon={**P.horizon, "umaze": horizon})
-    trials = maze_trials(at, "umaze", methods, seed=seed, n_trials=n_trials)
+    trials = maze_trials(at, "umaze", methods, seed=seed, device=device, n_trials=n_trials)
     frames.append(table(trials.assign(formulas="all")).assign(horizon=horizon))
 result = pd.concat(frames, ignore_index=True)
 RESULTS.mkdir(exist_ok=True)

@@ -25,6 +25,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
+device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # last: the project's variant
 n_groups = None  # groups of trials; None: the profile's
 group_size = None  # trials per group; None: the profile's
@@ -47,7 +48,8 @@ n_groups, group_size = n_groups or P.avoid_groups, group_size or P.avoid_group_s
 # out with C1 and C2 (Table IX reads the same cached trials).
 
 # %%
-trials = avoid_trials(P, methods, n_groups=n_groups, group_size=group_size, seed=seed)
+trials = avoid_trials(P, methods, n_groups=n_groups, group_size=group_size, seed=seed,
+                      device=device)
 result = table(trials[trials.controller == "C1"], by=("env", "method", "formulas", "controller"))
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table1_{profile}.csv", index=False)

@@ -27,6 +27,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
+device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 mazes = ["umaze", "medium", "large"]
 methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
@@ -52,7 +53,7 @@ P = get_profile(profile)
 
 # %%
 shards = range(n_shards) if shard is None else [shard]
-trials = pd.concat([maze_trials(P, name, methods, seed=seed, n_trials=n_trials, shard=(k, n_shards))
+trials = pd.concat([maze_trials(P, name, methods, seed=seed, n_trials=n_trials, shard=(k, n_shards), device=device)
                     for name in mazes for k in shards], ignore_index=True)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)

@@ -20,6 +20,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
+device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 methods = ["diffuser", "classifier", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's
 
@@ -32,7 +33,7 @@ from ltldog.experiments.profiles import get_profile
 from ltldog.paths import FIGURES, RESULTS
 
 P = get_profile(profile)
-trials = maze_trials(P, "umaze", methods, seed=seed, n_trials=n_trials)
+trials = maze_trials(P, "umaze", methods, seed=seed, device=device, n_trials=n_trials)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table6_{profile}.csv", index=False)

@@ -20,6 +20,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
+device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]
 n_groups = None
 group_size = None
@@ -35,7 +36,7 @@ from ltldog.paths import FIGURES, RESULTS
 
 P = get_profile(profile)
 trials = avoid_trials(P, methods, n_groups=n_groups or P.avoid_groups, group_size=group_size or P.avoid_group_size,
-                      seed=seed)
+                      seed=seed, device=device)
 result = table(trials, by=("env", "method", "formulas", "controller"))
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table9_{profile}.csv", index=False)

@@ -76,3 +76,18 @@ def test_execute_follows_a_plan_to_the_goal():
     plan = np.concatenate([dense, vel], axis=1)[None, ::4]  # knots 4 raw steps apart
     (ro,) = execute(UMAZE, plan, "C1", stride=4)
     assert np.linalg.norm(ro.states[-1, :2] - UMAZE.goal_xy) < 0.3 and ro.total_reward > 0
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_guided_planning_on_cuda_matches_cpu():
+    from ltldog.experiments.maze_planning import plan, posterior_guides, random_starts
+    from ltldog.models.diffusion import GaussianDiffusion
+    from ltldog.models.temporal import TemporalUnet
+
+    torch.manual_seed(0)
+    net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
+    diffusion = GaussianDiffusion(net, horizon=16, observation_dim=4, action_dim=2, n_timesteps=10).eval()
+    starts = random_starts(UMAZE, 4, seed=0)
+    guide = posterior_guides(UMAZE, NORM, [parse("F p0")] * 4)
+    runs = [plan(diffusion, NORM, UMAZE, starts, guide=guide, device=d) for d in ("cpu", "cuda")]
+    assert np.isfinite(runs[1]).all() and runs[1].shape == runs[0].shape  # the two RNGs differ

@@ -57,7 +57,7 @@ def cbf_guide(maze, normalizer, **kwargs) -> CBFGuide:
     return CBFGuide(barriers, low=normalizer.low[mp.POS], high=normalizer.high[mp.POS], pos=mp.POS, **kwargs)
 
 
-def _guide(method: str, profile: Profile, maze, normalizer, per_row, seed: int):
+def _guide(method: str, profile: Profile, maze, normalizer, per_row, seed: int, device: str = "cpu"):
     if method == "diffuser":
         return None
     if method == "safediffuser":
@@ -68,24 +68,26 @@ def _guide(method: str, profile: Profile, maze, normalizer, per_row, seed: int):
         return mp.posterior_guides(maze, normalizer, per_row, recompute=recompute,
                                    scale=profile.guide_scale_recompute if recompute else profile.guide_scale,
                                    n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad)
-    model = ensure_regressor(profile, MAZE, avoid_formulas(), seed, regions="avoid")
+    model = ensure_regressor(profile, MAZE, avoid_formulas(), seed, regions="avoid").to(device)
     return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad)
 
 
-def avoid_plans(profile: Profile, method: str, n: int, *, seed: int = 0, progress: bool = True) -> np.ndarray:
-    """World plans (n, H, 4) of `method` for the avoidance formula from `avoid_starts`."""
+def avoid_plans(profile: Profile, method: str, n: int, *, seed: int = 0, progress: bool = True,
+                device: str = "cpu") -> np.ndarray:
+    """World plans (n, H, 4) of `method` for the avoidance formula from `avoid_starts`, sampled on `device`."""
     maze = task_maze(MAZE, "avoid")
     diffusion, normalizer = ensure_model(profile, MAZE, seed, progress=progress)
     per_row = [parse(AVOID_FORMULA)] * n
-    guide = _guide(method, profile, maze, normalizer, per_row, seed)
+    guide = _guide(method, profile, maze, normalizer, per_row, seed, device)
     return mp.plan(diffusion, normalizer, maze, avoid_starts(maze, n, seed + 5), guide=guide,
-                   n_steps=profile.sampling_steps, seed=seed, progress=progress, desc=f"avoid {method}")
+                   n_steps=profile.sampling_steps, seed=seed, progress=progress, desc=f"avoid {method}",
+                   device=device)
 
 
 def avoid_trials(profile: Profile, methods: Sequence[str] = PAPER_AVOID_METHODS, *, n_groups: int = 10,
                  group_size: int = 100, controllers: Sequence[str] = ("C1", "C2"), seed: int = 0,
-                 progress: bool = True) -> pd.DataFrame:
+                 progress: bool = True, device: str = "cpu") -> pd.DataFrame:
     """One row per (trial, controller): env, method, formulas ("avoid"), controller, trial
     (= its group) and the metrics of `trials.trial_metrics`; cached per method."""
     unknown = [m for m in methods if m not in AVOID_METHODS]
@@ -100,7 +102,7 @@ def avoid_trials(profile: Profile, methods: Sequence[str] = PAPER_AVOID_METHODS,
                   "group_size": group_size, "controllers": list(controllers), "seed": seed}
         path = artifacts() / "trials" / f"avoid-{MAZE}-{method}-{config_hash(config)}.csv"
         if not path.exists():
-            plans = avoid_plans(profile, method, n, seed=seed, progress=progress)
+            plans = avoid_plans(profile, method, n, seed=seed, progress=progress, device=device)
             per_row = [parse(AVOID_FORMULA)] * n
             parts = []
             for controller in controllers:

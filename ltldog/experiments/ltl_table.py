@@ -43,7 +43,8 @@ def formula_sets(profile: Profile, maze: maze2d.Maze, seed: int = 0) -> dict[str
     return {"train": train, "test": test}
 
 
-def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row, train_formulas, seed: int):
+def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row, train_formulas, seed: int,
+            device: str = "cpu"):
     """(guide factory, refiner factory) of `method` for the per-row formulas."""
     spec = METHODS[method]
     kind = spec.get("guide")
@@ -62,7 +63,7 @@ def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row,
                                     profile.knots(name), profile.stride)
             refiner = mp.refiners(maze, normalizer, per_row, max_step=mp.max_knot_step(windows))
         return guide, refiner
-    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind)
+    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind).to(device)
     return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 
@@ -104,9 +105,10 @@ def trial_config(profile: Profile, name: str, method: str, set_name: str, *, n_t
 def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METHODS, *, seed: int = 0,
                 n_trials: int | None = None, formulas: Sequence[str] = ("train", "test"),
                 shard: tuple[int, int] = (0, 1), controller: str = "C1",
-                progress: bool = True) -> pd.DataFrame:
+                progress: bool = True, device: str = "cpu") -> pd.DataFrame:
     """One row per trial: env, method, formulas, formula, trial and the metrics of
-    `trials.trial_metrics`, for every method and formula set, from the same random starts."""
+    `trials.trial_metrics`, for every method and formula set, from the same random starts.
+    Plans are sampled on `device`; it is not part of the cache key."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"unknown methods {unknown}; known: {sorted(METHODS)}")
@@ -127,10 +129,11 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
                 chosen = sets[set_name][k::n_shards]
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts = mp.random_starts(maze, len(per_row), seed=seed + 2 + 1000 * k)
-                guide, refiner = _guides(method, profile, maze, name, normalizer, per_row, sets["train"], seed)
+                guide, refiner = _guides(method, profile, maze, name, normalizer, per_row, sets["train"], seed,
+                                         device)
                 plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refiner,
                                 n_steps=profile.sampling_steps, seed=seed + k, progress=progress,
-                                desc=f"{name} {method} {set_name}")
+                                desc=f"{name} {method} {set_name}", device=device)
                 metrics = trial_metrics(maze, plans, per_row, controller=controller, stride=profile.stride,
                                         progress=progress)
                 frame = pd.DataFrame({"env": name, "method": method, "formulas": set_name,

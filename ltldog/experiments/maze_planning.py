@@ -33,8 +33,8 @@ def conditions(normalizer: LimitsNormalizer, starts: np.ndarray, goal_xy: np.nda
 
 def world_positions(x: torch.Tensor, normalizer: LimitsNormalizer) -> torch.Tensor:
     """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser)."""
-    lo = torch.as_tensor(normalizer.low[POS], dtype=x.dtype)
-    hi = torch.as_tensor(normalizer.high[POS], dtype=x.dtype)
+    lo = torch.as_tensor(normalizer.low[POS], dtype=x.dtype, device=x.device)
+    hi = torch.as_tensor(normalizer.high[POS], dtype=x.dtype, device=x.device)
     return (x[..., POS].clamp(-1, 1) + 1) / 2 * (hi - lo) + lo
 
 
@@ -62,18 +62,22 @@ def formula_value(maze: Maze, normalizer: LimitsNormalizer, formulas: Formula | 
 
 def plan(diffusion: GaussianDiffusion, normalizer: LimitsNormalizer, maze: Maze, starts: np.ndarray,
          *, guide=None, refiner=None, n_steps: int | None = None, seed: int = 0,
-         batch_size: int = 1000, progress: bool = False, desc: str = "planning") -> np.ndarray:
-    """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, in batches of `batch_size`.
+         batch_size: int = 1000, progress: bool = False, desc: str = "planning",
+         device: str | torch.device = "cpu") -> np.ndarray:
+    """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, in batches of `batch_size`,
+    sampled on `device` (the model is moved there; guides follow their inputs' device).
 
     `guide` is None or a callable `guide(index) -> guide object` for the batch rows `index`
     (so each chunk gets the formulas of its own rows); `refiner(index)` likewise returns a
     function (x, cond) -> x applied to the sampled plans.
     """
     out = []
-    gen = torch.Generator().manual_seed(seed)
+    diffusion = diffusion.to(device)
+    gen = torch.Generator(device=device).manual_seed(seed)
     for lo in range(0, len(starts), batch_size):
         index = np.arange(lo, min(lo + batch_size, len(starts)))
-        cond = conditions(normalizer, starts[index], maze.goal_xy, diffusion.horizon)
+        cond = {k: v.to(device) for k, v in
+                conditions(normalizer, starts[index], maze.goal_xy, diffusion.horizon).items()}
         x = sample(diffusion, cond, None if guide is None else guide(index), n_steps=n_steps,
                    generator=gen, progress=progress,
                    desc=f"{desc} {lo // batch_size + 1}/{-(-len(starts) // batch_size)}")

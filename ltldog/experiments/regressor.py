@@ -216,9 +216,10 @@ def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequen
     """`value_fn(x_t, t, rows)` for RegressorGuide / ClassifierGuide, one formula per batch row."""
     unique = list(dict.fromkeys(formulas))
     position = {f: k for k, f in enumerate(unique)}
-    row = torch.tensor([position[f] for f in formulas])
+    device = next(model.parameters()).device
+    row = torch.tensor([position[f] for f in formulas], device=device)
     with torch.no_grad():
-        embedding = model.net.formula(batch_graphs(unique, list(props)))[row]
+        embedding = model.net.formula(batch_graphs(unique, list(props)).to(device))[row]
 
     def value(x_t: torch.Tensor, t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
         return model.net(x_t, t, embedding[rows])

@@ -61,3 +61,30 @@ def test_avoidance_maze_swaps_in_the_blocks():
     assert list(large.regions) == ["pl", "pm", "pr"]
     with pytest.raises(ValueError, match="no avoidance blocks"):
         maze2d.make("umaze").avoidance()
+
+
+def test_avoidance_formulas_and_starts():
+    from ltldog.experiments.avoid_table import AVOID_FORMULA, avoid_formulas, avoid_starts
+    from ltldog.ltl import parse
+
+    formulas = avoid_formulas()
+    assert len(set(formulas)) == 7 and parse(AVOID_FORMULA) in formulas
+    large = maze2d.make("large").avoidance()
+    starts = avoid_starts(large, 300, seed=0)
+    assert starts.shape == (300, 4)
+    assert not (large.label(starts[:, :2]).numpy() > 0).any()
+    np.testing.assert_array_equal(starts, avoid_starts(large, 300, seed=0))
+
+
+def test_table_groups_by_extra_columns_after_the_tidy_ones():
+    import pandas as pd
+
+    from ltldog.experiments.ltl_table import table
+
+    trials = pd.DataFrame({"env": "large", "method": "m", "formulas": "avoid", "controller": ["C1"] * 4 + ["C2"] * 4,
+                           "formula": "f", "trial": [0, 0, 1, 1] * 2,
+                           "rollout_sat": [True, False, True, True, False, False, True, False]})
+    out = table(trials, by=("env", "method", "formulas", "controller"))
+    assert list(out.columns) == ["env", "method", "formulas", "metric", "mean", "std", "n_groups", "controller"]
+    c1, c2 = out.set_index("controller")["mean"]["C1"], out.set_index("controller")["mean"]["C2"]
+    assert (c1, c2) == (75.0, 25.0)

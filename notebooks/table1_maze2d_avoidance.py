@@ -86,10 +86,20 @@ for ext in ("png", "pdf"):
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# See the README's Table I section for the measured laptop figures. The causes that bear on
-# every cell: the laptop Large planner is under-trained (98% of its unguided plans cut
-# through a wall, README), so avoiding a block is often done by a path that cuts through the
-# maze instead; the blocks are this project's choice (the authors' code has none); and
-# SafeDiffuser's barrier shapes and variant (RoS, k = 1, margin 0.01, superellipses of power 4
-# through the square's corners) are our reading of its code, since the LTLDoG paper does not
-# record which it used.
+# At `laptop` (2 groups of 100; results/table1_laptop.csv) the cells more than 10 points from
+# the paper, and why:
+# - **Diffuser** plans satisfy the formula more often (21.5 vs 9.5) and earn less reward
+#   (90 vs 142): the laptop Large planner cuts through walls in 98% of its plans (README,
+#   issue 4), so its paths skip blocks that a maze-bound path would cross, and controller C1
+#   stalls at the walls on the way to the goal. The blocks are also this project's choice.
+# - **SafeDiffuser** rollouts satisfy more (41 vs 12.3): it keeps every waypoint outside the
+#   barriers; its 6% planning failures are waypoints pushed past p_R beyond the right wall and
+#   clipped back into the block when un-normalised; rollouts fail where a plan jumps across a
+#   block between knots. Our barriers (superellipses through the squares' corners) may be
+#   wider than the authors', which would keep rollouts further from the blocks.
+# - **LTLDoG-S** rollouts (51.5 vs 73.0) and reward (64 vs 97): guided plans leave the data
+#   manifold (all of them cross a wall), and C1 cannot follow them.
+# - **LTLDoG-R** (37.5 planning vs 98.8, 43.5 rollout vs 92.0): the laptop value model guides
+#   weakly at the authors' scale 50; on other starts scale 200 / 1000 reach 72 / 84% planning
+#   satisfaction but reach the goal in only 46 / 22% of plans (benchmarks/avoid_sweep.py), so
+#   the table keeps 50.

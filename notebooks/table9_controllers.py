@@ -71,6 +71,10 @@ for ext in ("png", "pdf"):
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# The measured laptop figures and the comparison are in the README (Table IX section). The
-# planner behind every row is the Table III Large planner; see Table I's notebook for why its
-# plans differ from the authors'.
+# C2 raises rollout satisfaction for every method, as in the paper (LTLDoG-S 91 vs 52,
+# LTLDoG-R 76 vs 44 at `laptop`), but its reward is near 0 for every method (the paper: 36-132):
+# this C2 (the D4RL expert's PD law aimed at each waypoint in turn, moving on within 0.1)
+# tracks closely but at about 1.2 units/s, so within 800 steps it seldom reaches the goal, and
+# an agent that does not get far enters no block either. C2 is not in the authors' public
+# code; see the README for a feed-forward variant that reaches the goal. The C1 columns are
+# Table I's; its notebook gives the reasons for those cells.

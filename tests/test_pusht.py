@@ -178,3 +178,13 @@ def test_augment_demos_adds_expert_continued_copies(tmp_path):
     last = demos.episodes(loaded)[1]["state"][-1].astype(np.float64)
     assert pusht.vertex_error(last[2:5]) < 10.0  # the copy was carried back to the true goal
     assert len(list((tmp_path / "cache").glob("*.npz"))) >= 1  # cached for resuming
+
+
+def test_lowdim_obs_is_keypoints_then_agent():
+    states = np.array([[10.0, 20.0, *pusht.GOAL_POSE], [30.0, 40.0, 200.0, 210.0, 0.3]])
+    obs = pusht.lowdim_obs(states)
+    assert obs.shape == (2, 20)
+    np.testing.assert_allclose(obs[:, 18:], states[:, :2])
+    np.testing.assert_allclose(obs[1, :18].reshape(9, 2), pusht.to_world(states[1, 2:5], pusht.KEYPOINTS_LOCAL))
+    # keypoints ride with the block: inside the T at any pose
+    assert (pusht.distance_to_t(states[1, None, 2:5], obs[1, :18].reshape(9, 2)) < 1.0).all()

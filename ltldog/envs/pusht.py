@@ -208,3 +208,9 @@ KEYPOINTS_LOCAL = _keypoint_map()
 def keypoints(state: np.ndarray) -> np.ndarray:
     """The 9 block keypoints (..., 9, 2) of states (..., 5) in pixels."""
     return to_world(block_pose(state), KEYPOINTS_LOCAL)
+
+
+def lowdim_obs(state: np.ndarray) -> np.ndarray:
+    """diffusion_policy's low-dim observation (..., 20): the 9 keypoints then the agent xy."""
+    state = np.asarray(state, dtype=np.float64)
+    return np.concatenate([keypoints(state).reshape(*state.shape[:-1], 18), state[..., :2]], -1)

@@ -78,3 +78,12 @@ fig.tight_layout()
 FIGURES.mkdir(exist_ok=True)
 for ext in ("png", "pdf"):
     fig.savefig(FIGURES / f"fig_horizon_{profile}.{ext}", dpi=120)
+
+# %% [markdown]
+# ## Reading the figure
+# The paper's claim (a longer horizon satisfies more formulas) is what to check; its figure
+# has no printed values to compare with. At `laptop` (README) satisfaction grows with the
+# horizon for all three methods in planning and in rollout. Two laptop effects sit beside
+# it: at H = 128 the plans are too short to go round the U (37% of Diffuser's cross a wall),
+# and at H = 384 a plan reaches the goal only after the 300-step episode has ended, so the
+# unconstrained reward falls to about 0 although the paths are valid.

@@ -92,6 +92,7 @@ for ext in ("png", "pdf"):
 #   (90 vs 142): the laptop Large planner cuts through walls in 98% of its plans (README,
 #   issue 4), so its paths skip blocks that a maze-bound path would cross, and controller C1
 #   stalls at the walls on the way to the goal. The blocks are also this project's choice.
+#   The same holds for every method's reward (C1: 64-90 here against the paper's 97-142).
 # - **SafeDiffuser** rollouts satisfy more (41 vs 12.3): it keeps every waypoint outside the
 #   barriers; its 6% planning failures are waypoints pushed past p_R beyond the right wall and
 #   clipped back into the block when un-normalised; rollouts fail where a plan jumps across a

@@ -136,19 +136,18 @@ def _run(job, tasks: list, workers: int, desc: str, stop=None) -> list[dict]:
     from tqdm.auto import tqdm
 
     done = []
-    with tqdm(total=len(tasks), desc=desc) as bar:
-        if workers <= 1:
-            results = map(job, tasks)
-        else:
-            pool = get_context("spawn").Pool(workers)
-            results = pool.imap(job, tasks)
-        for episode in results:
-            done.append(episode)
-            bar.update()
-            bar.set_postfix(success=f"{np.mean([e['success'] for e in done]):.0%}")
-            if stop is not None and stop(done):
-                break
-        if workers > 1:
+    pool = get_context("spawn").Pool(workers) if workers > 1 else None
+    try:
+        results = map(job, tasks) if pool is None else pool.imap(job, tasks)
+        with tqdm(total=len(tasks), desc=desc) as bar:
+            for episode in results:
+                done.append(episode)
+                bar.update()
+                bar.set_postfix(success=f"{np.mean([e['success'] for e in done]):.0%}")
+                if stop is not None and stop(done):
+                    break
+    finally:
+        if pool is not None:
             pool.terminate()
     return done
 
@@ -190,19 +189,25 @@ def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str |
         tasks.append((i, k, mirror, int(rng.integers(2**31))))
     done = _run(_augment_one, [(str(folder), base[i], i, k, m, s) for i, k, m, s in tasks], workers,
                 "augmenting", stop=lambda d: sum(e["success"] for e in d) >= need)
-    as_episode = [{"states": e["state"].astype(np.float64), "actions": e["action"],
-                   "n_contacts": e.get("n_contacts", np.zeros((len(e["state"]), 1)))[:, 0]} for e in base]
-    return write_demos(as_episode + [e for e in done if e["success"]][:need], path)
+    return write_demos([_as_episode(e, i) for i, e in enumerate(base)]
+                       + [e for e in done if e["success"]][:need], path)
+
+
+def _as_episode(frames: dict[str, np.ndarray], index: int) -> dict:
+    """A loaded episode's frames as a `solve`-style episode. The buffer stores no state after
+    the last action, so `final_state` is the last stored state; rewards are not stored (0)."""
+    n = len(frames["state"])
+    return {"states": frames["state"].astype(np.float64), "actions": frames["action"].astype(np.float64),
+            "rewards": np.zeros(n), "coverage": np.zeros(n),
+            "n_contacts": frames.get("n_contacts", np.zeros((n, 1)))[:, 0],
+            "final_state": frames["state"][-1].astype(np.float64), "seed": index}
 
 
 def _augment_one(args) -> dict:
     from ltldog.data.pusht_augment import augment
 
     folder, frames, index, k, mirror, seed = args
-    episode = {"states": frames["state"].astype(np.float64), "actions": frames["action"].astype(np.float64),
-               "rewards": np.zeros(len(frames["state"])), "coverage": np.zeros(len(frames["state"])),
-               "n_contacts": frames.get("n_contacts", np.zeros((len(frames["state"]), 1)))[:, 0],
-               "final_state": frames["state"][-1].astype(np.float64), "seed": index}
+    episode = _as_episode(frames, index)
     return _cached(Path(folder), f"aug{seed}-{index}-{k}{int(mirror)}", lambda: augment(episode, k, mirror, seed))
 
 

@@ -93,18 +93,10 @@ def _in_region(xy: np.ndarray) -> bool:
 
 def set_state(env: gym.Env, state: np.ndarray) -> None:
     """Put env in `state` = [agent xy, block xy, block angle], at rest: angle first, then position."""
-    world = env.unwrapped
     state = np.asarray(state, dtype=np.float64)
     if state.shape != (5,):
         raise ValueError(f"a PushT state is [agent x, agent y, block x, block y, angle], got {state.shape}")
-    world.agent.position = tuple(state[:2])
-    world.agent.velocity = (0.0, 0.0)
-    world.block.angle = float(state[4])
-    world.block.position = tuple(state[2:4])
-    world.block.velocity = (0.0, 0.0)
-    world.block.angular_velocity = 0.0
-    world.space.reindex_shapes_for_body(world.block)
-    world.space.reindex_shapes_for_body(world.agent)
+    restore(env, np.array([*state[:2], 0.0, 0.0, *state[2:5], 0.0, 0.0, 0.0]))
 
 
 def snapshot(env: gym.Env) -> np.ndarray:

@@ -19,10 +19,10 @@ from ..ltl import Formula, parse
 from ..paths import artifacts
 from . import maze_planning as mp
 from .artifacts import atomic_file, config_hash
-from .ltl_table import maze_profile
+from .ltl_table import maze_profile, method_guides
 from .planner import ensure_model, model_config
 from .profiles import Profile
-from .regressor import ensure_regressor, learned_guides, task_maze
+from .regressor import task_maze
 from .trials import trial_metrics
 
 MAZE = "large"
@@ -58,19 +58,12 @@ def cbf_guide(maze, normalizer, **kwargs) -> CBFGuide:
 
 
 def _guide(method: str, profile: Profile, maze, normalizer, per_row, seed: int, device: str = "cpu"):
-    if method == "diffuser":
-        return None
     if method == "safediffuser":
         guide = cbf_guide(maze, normalizer)
         return lambda index: guide
-    if method in ("ltldog_s", "ltldog_s_recompute"):
-        recompute = method.endswith("recompute")
-        return mp.posterior_guides(maze, normalizer, per_row, recompute=recompute,
-                                   scale=profile.guide_scale_recompute if recompute else profile.guide_scale,
-                                   n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad)
-    model = ensure_regressor(profile, MAZE, avoid_formulas(), seed, regions="avoid").to(device)
-    return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
-                          n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad)
+    guide, _ = method_guides(AVOID_METHODS[method], profile, maze, MAZE, normalizer, per_row, avoid_formulas(),
+                             seed, device, regions="avoid")
+    return guide
 
 
 def avoid_plans(profile: Profile, method: str, n: int, *, seed: int = 0, progress: bool = True,

@@ -43,9 +43,10 @@ def formula_sets(profile: Profile, maze: maze2d.Maze, seed: int = 0) -> dict[str
     return {"train": train, "test": test}
 
 
-def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row, train_formulas, seed: int,
-            device: str = "cpu"):
-    """(guide factory, refiner factory) of `method` for the per-row formulas."""
+def method_guides(method: str, profile: Profile, maze, name: str, normalizer, per_row, train_formulas,
+                  seed: int, device: str = "cpu", regions: str = "ltl"):
+    """(guide factory, refiner factory) of `method` for the per-row formulas; a value model is
+    trained on `train_formulas` over the maze's `regions` ("ltl" or "avoid")."""
     spec = METHODS[method]
     kind = spec.get("guide")
     if kind is None:
@@ -63,7 +64,7 @@ def _guides(method: str, profile: Profile, maze, name: str, normalizer, per_row,
                                     profile.knots(name), profile.stride)
             refiner = mp.refiners(maze, normalizer, per_row, max_step=mp.max_knot_step(windows))
         return guide, refiner
-    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind).to(device)
+    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind, regions=regions).to(device)
     return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 
@@ -129,8 +130,8 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
                 chosen = sets[set_name][k::n_shards]
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts = mp.random_starts(maze, len(per_row), seed=seed + 2 + 1000 * k)
-                guide, refiner = _guides(method, profile, maze, name, normalizer, per_row, sets["train"], seed,
-                                         device)
+                guide, refiner = method_guides(method, profile, maze, name, normalizer, per_row, sets["train"],
+                                               seed, device)
                 plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, refiner=refiner,
                                 n_steps=profile.sampling_steps, seed=seed + k, progress=progress,
                                 desc=f"{name} {method} {set_name}", device=device)

@@ -8,13 +8,14 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Rectangle
 
-from .envs.maze2d import D4RL_SUCCESS_RADIUS, Maze, Region
+from .envs.maze2d import D4RL_SUCCESS_RADIUS, Maze
+from .envs.regions import Square
 
 REGION_COLOURS = plt.get_cmap("tab10").colors
 
 
 def draw_maze(maze: Maze, trajectories: Sequence[np.ndarray] = (), *, ax: Axes | None = None,
-              regions: Mapping[str, Region] | None = None, avoid: bool = False,
+              regions: Mapping[str, Square] | None = None, avoid: bool = False,
               title: str | None = None, colours: Sequence | None = None) -> Axes:
     """Walls, regions (named), the goal (shaded, D4RL's 0.5 success radius) and trajectories.
 
@@ -48,7 +49,7 @@ def draw_maze(maze: Maze, trajectories: Sequence[np.ndarray] = (), *, ax: Axes |
     return ax
 
 
-def _square(ax: Axes, r: Region, colour, name: str, alpha: float) -> None:
+def _square(ax: Axes, r: Square, colour, name: str, alpha: float) -> None:
     h = r.half_size
     ax.add_patch(Rectangle((r.center[0] - h, r.center[1] - h), 2 * h, 2 * h, color=colour,
                            alpha=alpha, lw=0))

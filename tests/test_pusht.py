@@ -188,3 +188,12 @@ def test_lowdim_obs_is_keypoints_then_agent():
     np.testing.assert_allclose(obs[1, :18].reshape(9, 2), pusht.to_world(states[1, 2:5], pusht.KEYPOINTS_LOCAL))
     # keypoints ride with the block: inside the T at any pose
     assert (pusht.distance_to_t(states[1, None, 2:5], obs[1, :18].reshape(9, 2)) < 1.0).all()
+
+
+def test_t_outline_bounds_the_union_of_the_two_rectangles():
+    import shapely
+
+    outline = shapely.Polygon(pusht.T_OUTLINE)
+    union = shapely.union_all([shapely.box(*r) for r in pusht.T_RECTS])
+    assert outline.is_valid and outline.exterior.is_ccw
+    assert outline.symmetric_difference(union).area == 0.0

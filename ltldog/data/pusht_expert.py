@@ -25,13 +25,8 @@ import numpy as np
 from ltldog.envs import pusht
 from ltldog.envs.pusht_batch import BatchWorld
 
-# The outline of the T in its body frame, in order; edges run between consecutive points.
-_OUTLINE = np.array([[-60, 0], [60, 0], [60, 30], [15, 30], [15, 120], [-15, 120], [-15, 30], [-60, 30]],
-                    dtype=np.float64)
-
-
 def _edges() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    a, b = _OUTLINE, np.roll(_OUTLINE, -1, axis=0)
+    a, b = pusht.T_OUTLINE, np.roll(pusht.T_OUTLINE, -1, axis=0)
     d = b - a
     length = np.linalg.norm(d, axis=1)
     normal = np.stack([d[:, 1], -d[:, 0]], 1) / length[:, None]

@@ -27,6 +27,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from .regions import Square
+from .regions import label as label_regions
+
 U_MAZE = ((1, 1, 1, 1, 1), (1, 0, 0, 0, 1), (1, 1, 1, 0, 1), (1, 0, 0, 0, 1), (1, 1, 1, 1, 1))
 MEDIUM_MAZE = (
     (1, 1, 1, 1, 1, 1, 1, 1), (1, 0, 0, 1, 1, 0, 0, 1), (1, 0, 0, 1, 0, 0, 0, 1),
@@ -56,20 +59,6 @@ AUTHORS_REGIONS_D4RL = {
 LARGE_AVOID_CELLS = {"pl": (3, 3), "pm": (4, 6), "pr": (2, 10)}  # the paper's p_L, p_M, p_R
 
 
-@dataclass(frozen=True)
-class Region:
-    """An axis-aligned square in world xy."""
-
-    name: str
-    center: tuple[float, float]
-    half_size: float
-
-    def margin(self, xy: torch.Tensor) -> torch.Tensor:
-        """(..., 2) -> (...): half_size - Chebyshev distance to the centre; > 0 strictly inside."""
-        c = torch.as_tensor(self.center, dtype=xy.dtype, device=xy.device)
-        return self.half_size - (xy - c).abs().amax(-1)
-
-
 @dataclass(frozen=True, eq=False)
 class Maze:
     """One Maze2d task; see the module docstring for frames and settings."""
@@ -79,8 +68,8 @@ class Maze:
     map: np.ndarray = field(repr=False)  # (rows, cols) int, 1 = wall
     goal_cell: tuple[int, int]
     max_episode_steps: int
-    regions: Mapping[str, Region] = field(repr=False)
-    avoid_regions: Mapping[str, Region] = field(repr=False)
+    regions: Mapping[str, Square] = field(repr=False)
+    avoid_regions: Mapping[str, Square] = field(repr=False)
 
     @property
     def rows(self) -> int:
@@ -158,20 +147,13 @@ class Maze:
         return ok
 
     def label(self, xy: torch.Tensor | np.ndarray,
-              regions: Mapping[str, Region] | Sequence[Region] | None = None) -> torch.Tensor:
+              regions: Mapping[str, Square] | Sequence[Square] | None = None) -> torch.Tensor:
         """Signed margins of positions to regions, in world units.
 
         xy: (..., 2) world positions, e.g. (B, T, 2); regions: default `self.regions`.
         Returns (..., P), column p > 0 strictly inside region p, differentiable in xy.
         """
-        xy = torch.as_tensor(xy)
-        if not xy.is_floating_point():
-            xy = xy.to(torch.get_default_dtype())
-        if xy.shape[-1] != 2:
-            raise ValueError(f"label expects positions (..., 2), got shape {tuple(xy.shape)}")
-        regions = self.regions if regions is None else regions
-        chosen = list(regions.values()) if isinstance(regions, Mapping) else list(regions)
-        return torch.stack([r.margin(xy) for r in chosen], -1)
+        return label_regions(xy, self.regions if regions is None else regions)
 
     def avoidance(self) -> "Maze":
         """The same maze with its avoidance blocks as its propositions (Table I's task)."""
@@ -242,11 +224,11 @@ def make(name: str) -> Maze:
     proto = Maze(name, env_id, grid, goal, steps, MappingProxyType({}), MappingProxyType({}))
     half, centres = AUTHORS_REGIONS_D4RL[name]
     regions = {
-        f"p{k}": Region(f"p{k}", tuple(float(v) for v in proto.d4rl_to_xy(c)), half)
+        f"p{k}": Square(f"p{k}", tuple(float(v) for v in proto.d4rl_to_xy(c)), half)
         for k, c in enumerate(centres)
     }
     avoid = {}
     if name == "large":
-        avoid = {n: Region(n, tuple(float(v) for v in proto.cell_to_xy(*c)), 0.5)
+        avoid = {n: Square(n, tuple(float(v) for v in proto.cell_to_xy(*c)), 0.5)
                  for n, c in LARGE_AVOID_CELLS.items()}
     return Maze(name, env_id, grid, goal, steps, MappingProxyType(regions), MappingProxyType(avoid))

@@ -15,13 +15,15 @@ Facts (reference/environments-and-data.md §3, §8; official-code.md §9):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from types import MappingProxyType
 
 import gymnasium as gym
 import numpy as np
 import shapely
 import torch
+
+from .regions import Circle
+from .regions import label as label_regions
 
 GOAL_POSE = np.array([256.0, 256.0, np.pi / 4])
 SUCCESS_COVERAGE = 0.95
@@ -31,17 +33,10 @@ VARIANTS = ("gym", "dp", "ltl")
 # The T in its body frame (gym-pusht `add_tee`, scale 30, length 4): bar, then stem.
 T_RECTS = np.array([[-60.0, 0.0, 60.0, 30.0], [-15.0, 30.0, 15.0, 120.0]])  # x0, y0, x1, y1
 T_COG = np.array([0.0, 45.0])  # mean of the two rectangles' centroids (gym-pusht)
-
-
-@dataclass(frozen=True)
-class Circle:
-    """A circular region of the agent position, in pixels."""
-    centre: tuple[float, float]
-    radius: float
-
-    def margin(self, xy: torch.Tensor) -> torch.Tensor:
-        centre = xy.new_tensor(self.centre)
-        return 1.0 - torch.linalg.vector_norm(xy - centre, dim=-1) / self.radius
+# Its outline, counter-clockwise from the bar's lower left corner (the stem sits on the bar).
+_BAR, _STEM = T_RECTS
+T_OUTLINE = np.array([_BAR[[0, 1]], _BAR[[2, 1]], _BAR[[2, 3]], _STEM[[2, 1]],
+                      _STEM[[2, 3]], _STEM[[0, 3]], _STEM[[0, 1]], _BAR[[0, 3]]])
 
 
 REGIONS = MappingProxyType({
@@ -51,12 +46,7 @@ REGIONS = MappingProxyType({
 
 def label(xy: torch.Tensor | np.ndarray) -> torch.Tensor:
     """Signed margins (..., 4) of agent positions or targets (..., 2) to p0..p3, > 0 inside."""
-    xy = torch.as_tensor(xy)
-    if not xy.is_floating_point():
-        xy = xy.to(torch.get_default_dtype())
-    if xy.shape[-1] != 2:
-        raise ValueError(f"label expects positions (..., 2), got shape {tuple(xy.shape)}")
-    return torch.stack([r.margin(xy) for r in REGIONS.values()], -1)
+    return label_regions(xy, REGIONS)
 
 
 def make(seed: int | None = None, **kwargs) -> gym.Env:

@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from ltldog.ltl import batch_graphs, parse, vocabulary
@@ -37,3 +38,20 @@ def test_value_net_shapes_and_size():
     assert net(x, t, f).shape == (5,)
     n = sum(p.numel() for p in net.parameters())
     assert n < 3_000_000  # the authors' head alone is about 135M at H = 512
+
+
+def test_meanmax_pooling_sees_a_brief_event_that_the_mean_dilutes():
+    from ltldog.models.regressor import TrajectoryEncoder
+
+    torch.manual_seed(0)
+    enc = TrajectoryEncoder(transition_dim=6, dim=8, dim_mults=(1, 2), pool="meanmax").eval()
+    assert enc.out_dim == 2 * 16
+    x, t = torch.zeros(2, 64, 6), torch.zeros(2, dtype=torch.long)
+    x[1, 30:32, 2] = 5.0  # a two-knot spike
+    with torch.no_grad():
+        feats, _ = enc(x, t)
+        mean_gap = (feats[1, :16] - feats[0, :16]).abs().max()
+        max_gap = (feats[1, 16:] - feats[0, 16:]).abs().max()
+    assert feats.shape == (2, 32) and max_gap > 2 * mean_gap
+    with pytest.raises(ValueError, match="pool must be one of"):
+        TrajectoryEncoder(transition_dim=6, pool="sum")

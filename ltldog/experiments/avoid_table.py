@@ -29,7 +29,7 @@ MAZE = "large"
 AVOID_FORMULA = "G !(pl | pm | pr)"
 AVOID_METHODS = {  # name -> the Table III method whose profile fields it reads
     "diffuser": "diffuser", "safediffuser": "diffuser", "ltldog_s": "ltldog_s", "ltldog_r": "ltldog_r",
-    "ltldog_s_recompute": "ltldog_s_recompute"}
+    "ltldog_s_recompute": "ltldog_s_recompute", "ltldog_r_meanmax": "ltldog_r_meanmax"}
 PAPER_AVOID_METHODS = ("diffuser", "safediffuser", "ltldog_s", "ltldog_r")
 
 

@@ -33,6 +33,7 @@ METHODS = {
     "ltldog_s_dtl": {"guide": "posterior", "semantics": "dtl"},  # the authors' evaluator
     "ltldog_s_recompute": {"guide": "posterior", "recompute": True},
     "ltldog_s_refine": {"guide": "posterior", "refine": True},
+    "ltldog_r_meanmax": {"guide": "regressor", "pool": "meanmax"},  # value net pools mean and max
 }
 PAPER_METHODS = ("diffuser", "ltldog_s", "ltldog_r")
 
@@ -64,7 +65,8 @@ def method_guides(method: str, profile: Profile, maze, name: str, normalizer, pe
                                     profile.knots(name), profile.stride)
             refiner = mp.refiners(maze, normalizer, per_row, max_step=mp.max_knot_step(windows))
         return guide, refiner
-    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind, regions=regions).to(device)
+    model = ensure_regressor(profile, name, train_formulas, seed, kind=kind, regions=regions,
+                             pool=spec.get("pool", "mean")).to(device)
     return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 

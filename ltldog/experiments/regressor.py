@@ -101,8 +101,9 @@ def task_maze(maze: str, regions: str = "ltl") -> maze2d.Maze:
 
 
 def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int,
-                     kind: str, regions: str = "ltl") -> dict:
-    return {**({"regions": regions} if regions != "ltl" else {}), "kind": f"ltldog-r-{kind}",
+                     kind: str, regions: str = "ltl", pool: str = "mean") -> dict:
+    return {**({"regions": regions} if regions != "ltl" else {}), **({"pool": pool} if pool != "mean" else {}),
+            "kind": f"ltldog-r-{kind}",
             "train": vars(regressor_train_config(profile, maze, seed)), "maze": maze, "knots": profile.knots(maze),
             "stride": profile.stride, "dim": profile.dim, "dim_mults": list(profile.dim_mults),
             "n_diffusion_steps": profile.n_diffusion_steps, "windows": profile.regressor_windows,
@@ -111,26 +112,28 @@ def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], s
 
 
 def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor", regions: str = "ltl"):
-    config = regressor_config(profile, maze, formulas, seed, kind, regions)
+                     kind: str = "regressor", regions: str = "ltl", pool: str = "mean"):
+    config = regressor_config(profile, maze, formulas, seed, kind, regions, pool)
     return artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}", config
 
 
 def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                    kind: str = "regressor") -> dict:
+                    kind: str = "regressor", pool: str = "mean") -> dict:
     """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...)."""
-    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind)
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, pool=pool)
     return load_checkpoint(folder / "model.pt", config)
 
 
 def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor", regions: str = "ltl", progress: bool = True) -> ValueModel:
+                     kind: str = "regressor", regions: str = "ltl", pool: str = "mean",
+                     progress: bool = True) -> ValueModel:
     """The trained (EMA) value model for the training `formulas` over the maze's `regions`
-    ("ltl": p0..p5; "avoid": the avoidance blocks), built through the cache."""
-    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions)
+    ("ltl": p0..p5; "avoid": the avoidance blocks), pooling the trajectory features by `pool`
+    (see `ValueNet`), built through the cache."""
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     final = folder / "model.pt"
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(task_maze(maze, regions).regions))),
-                   dim=profile.dim, dim_mults=profile.dim_mults)
+                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool)
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
     with build_lock(folder):
         if not final.exists():

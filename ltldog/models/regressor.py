@@ -7,8 +7,10 @@ Parts (reference/official-code.md §6, temporal-logic.md §3.3-3.4):
   defaults), written in plain torch (no DGL).
 - `TrajectoryEncoder`: the temporal U-Net's down path (two residual temporal blocks and a
   downsample per level, conditioned on the diffusion step) reading x_t, then a mean over
-  time. The authors flatten the last feature map instead (fc_dim = 256 H / 8, a 16384 x 8192
-  first head layer at H = 512, about 135M parameters); pooling keeps the head small.
+  time (`pool="mean"`, the default) or the mean and the max side by side (`"meanmax"`: LTLf
+  values are minima and maxima over time, which a mean blurs). The authors flatten the last
+  feature map instead (fc_dim = 256 H / 8, a 16384 x 8192 first head layer at H = 512, about
+  135M parameters); pooling keeps the head small.
 - `ValueNet`: an MLP head over [trajectory features, time embedding, formula embedding].
 """
 from __future__ import annotations
@@ -58,17 +60,23 @@ class FormulaEncoder(nn.Module):
         return self.readout(h[graph.root])  # (G, out_dim)
 
 
+POOLS = ("mean", "meanmax")
+
+
 class TrajectoryEncoder(nn.Module):
     def __init__(self, *, transition_dim: int, dim: int = 32, dim_mults: tuple[int, ...] = (1, 4, 8),
-                 kernel: int = 5) -> None:
+                 kernel: int = 5, pool: str = "mean") -> None:
         super().__init__()
+        if pool not in POOLS:
+            raise ValueError(f"pool must be one of {POOLS}, got {pool!r}")
         dims = [transition_dim, *(dim * m for m in dim_mults)]
         self.time_mlp = nn.Sequential(
             SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), nn.Mish(), nn.Linear(dim * 4, dim))
         self.levels = nn.ModuleList(
             nn.ModuleList([ResidualTemporalBlock(a, b, dim, kernel), ResidualTemporalBlock(b, b, dim, kernel),
                            downsample(b)]) for a, b in zip(dims[:-1], dims[1:]))
-        self.out_dim = dims[-1]
+        self.pool = pool
+        self.out_dim = dims[-1] * (2 if pool == "meanmax" else 1)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, H, transition), t (B,) -> features (B, out_dim), time embedding (B, dim)."""
@@ -76,14 +84,17 @@ class TrajectoryEncoder(nn.Module):
         h = x.transpose(1, 2)  # (B, transition, H)
         for block1, block2, down in self.levels:
             h = down(block2(block1(h, t_emb), t_emb))
-        return h.mean(-1), t_emb  # (B, out_dim), (B, dim)
+        pooled = h.mean(-1) if self.pool == "mean" else torch.cat([h.mean(-1), h.amax(-1)], -1)
+        return pooled, t_emb  # (B, out_dim), (B, dim)
 
 
 class ValueNet(nn.Module):
     def __init__(self, *, transition_dim: int, n_formula_features: int, dim: int = 32,
-                 dim_mults: tuple[int, ...] = (1, 4, 8), formula_dim: int = 32, hidden: int = 256) -> None:
+                 dim_mults: tuple[int, ...] = (1, 4, 8), formula_dim: int = 32, hidden: int = 256,
+                 pool: str = "mean") -> None:
         super().__init__()
-        self.trajectory = TrajectoryEncoder(transition_dim=transition_dim, dim=dim, dim_mults=dim_mults)
+        self.trajectory = TrajectoryEncoder(transition_dim=transition_dim, dim=dim, dim_mults=dim_mults,
+                                            pool=pool)
         self.formula = FormulaEncoder(n_features=n_formula_features, out_dim=formula_dim)
         self.head = nn.Sequential(
             nn.Linear(self.trajectory.out_dim + dim + formula_dim, hidden), nn.Mish(), nn.Linear(hidden, 1))

@@ -118,9 +118,9 @@ def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], s
 
 
 def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                    kind: str = "regressor", pool: str = "mean") -> dict:
+                    kind: str = "regressor", regions: str = "ltl", pool: str = "mean") -> dict:
     """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...)."""
-    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, pool=pool)
+    folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     return load_checkpoint(folder / "model.pt", config)
 
 

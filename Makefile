@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
-.PHONY: help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
 .DELETE_ON_ERROR:
 
 help:
@@ -73,18 +73,28 @@ results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
 	mv $@.part.ipynb $@
 
+# The planners and value models a table needs, trained before its notebook runs in WORKERS
+# one-thread processes, longest first (a second process does more than a second thread).
+WORKERS ?= $(shell nproc 2>/dev/null || echo 1)
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
+$(TABLE_ARTIFACTS): artifacts-%: $(STAMP)
+	$(PY) -m ltldog.experiments.build $* --profile $(PROFILE) --workers $(WORKERS)
+
+results/notebooks/table1_maze2d_avoidance_$(PROFILE).ipynb results/notebooks/table9_controllers_$(PROFILE).ipynb: | artifacts-table1
+results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb: | artifacts-table6
+
 # Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in
 # parallel (each caches its trials), then the table notebook merges them.
 SHARDS ?= 1
 PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS)
 SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$(($(SHARDS) - 1))),results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_$(k)of$(SHARDS).ipynb))
 
-results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE)
+results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3
 	@mkdir -p results/notebooks/shards
 	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p n_shards $(SHARDS) -p shard $*
 	mv $@.part.ipynb $@
 
-results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS)
+results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS) | artifacts-table3
 
 fig-maze2d-world: results/notebooks/fig_maze2d_world_$(PROFILE).ipynb
 

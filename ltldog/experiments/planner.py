@@ -42,14 +42,19 @@ def build_diffusion(config: dict) -> GaussianDiffusion:
                                  "epsilon" if config["predict_epsilon"] else "x0"))
 
 
+def planner_folder(profile: Profile, maze: str, seed: int = 0):
+    """(cache folder, config) of the profile's planner for `maze`."""
+    config = {**model_config(profile, maze, seed), "train": vars(train_config(profile, maze, seed))}
+    return artifacts() / "models" / f"diffuser-{maze}-{config_hash(config)}", config
+
+
 def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
     """(EMA diffusion in eval mode, normaliser) for the profile's maze, trained if missing.
 
     Training resumes from `<dir>/train.pt` if an earlier run was interrupted; the final
     model is `<dir>/model.pt` (config, EMA weights, normaliser).
     """
-    config = {**model_config(profile, maze, seed), "train": vars(train_config(profile, maze, seed))}
-    folder = artifacts() / "models" / f"diffuser-{maze}-{config_hash(config)}"
+    folder, config = planner_folder(profile, maze, seed)
     final = folder / "model.pt"
     with build_lock(folder):
         if not final.exists():

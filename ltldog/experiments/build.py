@@ -1,0 +1,150 @@
+"""Train the planners and value models a table needs, in parallel processes of one thread.
+
+On a CPU, a second torch thread makes a training step about 1.4x faster, a second process
+doubles the work done (benchmarks/README.md, "Building artifacts in parallel"), so `build`
+trains each missing artifact in a worker process of its own, the longest first. Every job
+goes through the artifact cache and its file lock: a dataset or model that another job or
+process is building is waited for, then loaded, never built twice.
+
+    python -m ltldog.experiments.build table3 [--profile laptop] [--workers 2]
+    python -m ltldog.experiments.build planner:medium regressor:umaze ...
+
+Jobs are KIND:MAZE with KIND planner, regressor or classifier (LTLDoG-R's value models on
+the Table III training formulas) or avoid (the value model over Large's avoidance blocks).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from typing import Sequence
+
+from tqdm.auto import tqdm
+
+from .profiles import MAZES, Profile, get_profile
+
+KINDS = ("planner", "regressor", "classifier", "avoid")
+TABLES = {
+    "table3": [f"{kind}:{maze}" for maze in MAZES for kind in ("planner", "regressor")],
+    "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
+    "table1": ["planner:large", "avoid:large"],
+}
+
+
+def parse_job(spec: str) -> tuple[str, str]:
+    kind, _, maze = spec.partition(":")
+    if kind not in KINDS or maze not in MAZES:
+        raise ValueError(f"bad job {spec!r}: expected KIND:MAZE with KIND in {KINDS} and MAZE in {MAZES}")
+    if kind == "avoid" and maze != "large":
+        raise ValueError(f"bad job {spec!r}: only 'large' has avoidance blocks")
+    return kind, maze
+
+
+def _value_model_args(profile: Profile, kind: str, maze: str, seed: int) -> tuple[list, dict]:
+    from .avoid_table import avoid_formulas
+    from .ltl_table import formula_sets
+    from .regressor import task_maze
+
+    if kind == "avoid":
+        return avoid_formulas(), {"kind": "regressor", "regions": "avoid"}
+    return formula_sets(profile, task_maze(maze), seed)["train"], {"kind": kind}
+
+
+def artifact_path(profile: Profile, spec: str, seed: int = 0):
+    """The final checkpoint file job `spec` makes."""
+    from .planner import planner_folder
+    from .regressor import regressor_folder
+
+    kind, maze = parse_job(spec)
+    if kind == "planner":
+        return planner_folder(profile, maze, seed)[0] / "model.pt"
+    formulas, options = _value_model_args(profile, kind, maze, seed)
+    return regressor_folder(profile, maze, formulas, seed, **options)[0] / "model.pt"
+
+
+def cost(profile: Profile, spec: str) -> float:
+    """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
+    kind, maze = parse_job(spec)
+    steps = profile.train_steps[maze] if kind == "planner" else profile.regressor_train_steps[maze]
+    return steps * profile.knots(maze)
+
+
+def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False) -> float:
+    """Build job `spec` through the cache; returns its seconds."""
+    from .planner import ensure_model
+    from .regressor import ensure_regressor
+
+    tic = time.perf_counter()
+    profile = get_profile(profile_name)
+    kind, maze = parse_job(spec)
+    if kind == "planner":
+        ensure_model(profile, maze, seed, progress=progress)
+    else:
+        formulas, options = _value_model_args(profile, kind, maze, seed)
+        ensure_regressor(profile, maze, formulas, seed, progress=progress, **options)
+    return time.perf_counter() - tic
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def build(profile_name: str, specs: Sequence[str], *, workers: int = 1, seed: int = 0) -> dict[str, float]:
+    """Build the missing artifacts of `specs` ({job: seconds}); `workers` > 1 runs them in
+    that many one-thread processes, longest first; 1 runs them here, one after another."""
+    profile = get_profile(profile_name)
+    missing = [s for s in dict.fromkeys(specs) if not artifact_path(profile, s, seed).exists()]
+    missing.sort(key=lambda s: -cost(profile, s))
+    if not missing or workers <= 1:
+        return {s: run_job(profile_name, s, seed, progress=True) for s in missing}
+    before = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = "1"  # read by the workers' torch at import
+    try:
+        return _build_in_workers(profile_name, missing, workers, seed)
+    finally:
+        if before is None:
+            os.environ.pop("OMP_NUM_THREADS")
+        else:
+            os.environ["OMP_NUM_THREADS"] = before
+
+
+def _build_in_workers(profile_name: str, missing: list[str], workers: int, seed: int) -> dict[str, float]:
+    done = {}
+    with ProcessPoolExecutor(min(workers, len(missing)), mp_context=get_context("spawn"),
+                             initializer=_one_thread) as pool:
+        futures = {pool.submit(run_job, profile_name, s, seed): s for s in missing}
+        with tqdm(total=len(missing), desc=f"artifacts ({workers} workers)") as bar:
+            for future in as_completed(futures):
+                spec = futures[future]
+                try:
+                    done[spec] = future.result()
+                except Exception as error:
+                    raise RuntimeError(f"building {spec} failed: {error}") from error
+                bar.write(f"built {spec} in {done[spec] / 60:.1f} min")
+                bar.update()
+    return done
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("jobs", nargs="+", help=f"a table ({', '.join(TABLES)}) or KIND:MAZE jobs")
+    ap.add_argument("--profile", default="laptop")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    specs = [job for name in args.jobs for job in TABLES.get(name, [name])]
+    for spec in specs:
+        try:
+            parse_job(spec)
+        except ValueError as error:
+            ap.error(str(error))
+    done = build(args.profile, specs, workers=args.workers, seed=args.seed)
+    print(f"{len(done)} built, {len(set(specs)) - len(done)} cached ({args.profile})")
+
+
+if __name__ == "__main__":
+    main()

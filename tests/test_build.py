@@ -1,0 +1,29 @@
+"""Parallel artifact builds: each job once, through the cache, in one-thread workers."""
+import os
+
+import pytest
+
+from ltldog.experiments import build
+from ltldog.experiments.profiles import get_profile
+
+
+def test_jobs_are_checked():
+    assert build.parse_job("planner:medium") == ("planner", "medium")
+    for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze"):
+        with pytest.raises(ValueError, match="bad job"):
+            build.parse_job(bad)
+
+
+def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    jobs = ["planner:umaze", "regressor:umaze"]
+    smoke = get_profile("smoke")
+    assert not any(build.artifact_path(smoke, job).exists() for job in jobs)
+    done = build.build("smoke", jobs + ["planner:umaze"], workers=2)
+    assert sorted(done) == sorted(jobs) and all(build.artifact_path(smoke, job).exists() for job in jobs)
+    assert len(list((tmp_path / "minari" / "ltldog").iterdir())) == 1  # one dataset for both jobs
+    assert "OMP_NUM_THREADS" not in os.environ
+    stamps = [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs]
+    assert build.build("smoke", jobs, workers=2) == {}
+    assert [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs] == stamps

@@ -26,7 +26,7 @@
 profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
-methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # last: the project's variant
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]  # last two: the project's variants
 n_groups = None  # groups of trials; None: the profile's
 group_size = None  # trials per group; None: the profile's
 
@@ -104,3 +104,11 @@ for ext in ("png", "pdf"):
 #   weakly at the authors' scale 50; on other starts scale 200 / 1000 reach 72 / 84% planning
 #   satisfaction but reach the goal in only 46 / 22% of plans (benchmarks/avoid_sweep.py), so
 #   the table keeps 50.
+# - **LTLDoG-R with mean+max pooling** (`ltldog_r_meanmax`, the project's variant: the value
+#   net pools its trajectory features by mean and max side by side, since `G !p` is violated
+#   by a brief visit that a mean over time dilutes): the same algorithm, scale and training
+#   data; sign accuracy at t = 0 on held-out windows 96.9% against the mean-pooled 93.3%
+#   (benchmarks/value_pooling.py avoid), planning 78.0 against 37.5 and rollout (C1) 56.5,
+#   above SafeDiffuser's 41.0: the paper's ordering (LTLDoG-R above SafeDiffuser in rollout)
+#   holds with it, not with the mean-pooled net. It still falls short of the paper's 98.8 /
+#   92.0 for the reasons above (planner through walls, goal reached in 67.5% of plans).

@@ -21,7 +21,7 @@
 profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
-methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]
 n_groups = None
 group_size = None
 
@@ -78,3 +78,6 @@ for ext in ("png", "pdf"):
 # an agent that does not get far enters no block either. C2 is not in the authors' public
 # code; see the README for a feed-forward variant that reaches the goal. The C1 columns are
 # Table I's; its notebook gives the reasons for those cells.
+# The project's LTLDoG-R variant with a mean+max-pooled value net (`ltldog_r_meanmax`, see
+# Table I's notebook) rolls out with C2 at 88.5 against C1's 56.5, closer to the paper's
+# LTLDoG-R (99.6 / 92.0) than the mean-pooled net (75.5 / 43.5).

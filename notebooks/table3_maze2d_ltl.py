@@ -29,7 +29,7 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 mazes = ["umaze", "medium", "large"]
-methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
+methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]  # the last two: this project's variants
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
 n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
@@ -120,7 +120,11 @@ for ext in ("png", "pdf"):
 # and 98% (Large) of their plans cut through walls, so the guidance starts from plans that
 # ignore the maze. The project's LTLDoG-S variant (gradient recomputed per repeat) reaches
 # 80-95% exact planning satisfaction in every maze; its rollouts show the cost of the weak
-# planners too. The causes, in order of weight:
+# planners too. The second variant, LTLDoG-R with a value net that pools its features by
+# mean and max (`ltldog_r_meanmax`), which lifts LTLDoG-R on Table I's avoidance task from
+# 37.5 to 78.0, changes little here (within a few points of LTLDoG-R, up on Medium, down on
+# U-Maze's held-out DTL): on these Until formulas its guided plans cross walls as often, and
+# feasibility, not the pooling, limits it. The causes, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans with 64 diffusion steps for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.

@@ -16,7 +16,8 @@
 # goal shaded. The paper notes that SafeDiffuser's plans are discontinuous: its filter moves
 # single waypoints out of the blocks, so a plan can jump across a block between two knots.
 # The dashed red outlines are the superellipses SafeDiffuser's barriers use (the squares,
-# "slightly reshaped" to the rounded shape through their corners).
+# "slightly reshaped" to the rounded shape through their corners). The last panel is the
+# project's LTLDoG-R variant whose value net pools its features by mean and max (Table I).
 
 # %% tags=["parameters"]
 profile = "laptop"
@@ -42,8 +43,10 @@ _, normalizer = ensure_model(P, "large", seed)
 barriers = cbf_guide(maze, normalizer).barriers
 
 # %%
-methods = {"Diffuser": "diffuser", "SafeDiffuser": "safediffuser", "LTLDoG-S": "ltldog_s", "LTLDoG-R": "ltldog_r"}
-fig, axes = plt.subplots(2, 2, figsize=(14, 10))
+methods = {"Diffuser": "diffuser", "SafeDiffuser": "safediffuser", "LTLDoG-S": "ltldog_s", "LTLDoG-R": "ltldog_r",
+           "LTLDoG-R, mean+max pooling (ours)": "ltldog_r_meanmax"}
+fig, axes = plt.subplots(2, 3, figsize=(21, 10))
+axes[-1, -1].axis("off")
 theta = np.linspace(0, 2 * np.pi, 200)
 for ax, (title, method) in zip(axes.ravel(), methods.items()):
     plans = avoid_plans(P, method, n_plans, seed=seed, progress=False)

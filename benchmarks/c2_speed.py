@@ -29,7 +29,9 @@ raw = mp.upsample_plans(plans, P.stride)
 variants = {"C1, raw-step waypoints (tables)": (raw, "C1", {}),
             "C2, raw-step waypoints (tables)": (raw, "C2", {}),
             "C2, knots as waypoints": (plans, "C2", {}),
-            "C2, raw-step waypoints, d_gain 0.3": (raw, "C2", {"d_gain": 0.3})}
+            "C2, raw-step waypoints, d_gain 0.3": (raw, "C2", {"d_gain": 0.3}),
+            "C2, raw-step waypoints, p_gain 30": (raw, "C2", {"p_gain": 30.0}),
+            "C2, raw-step waypoints, p_gain 30, threshold 0.2": (raw, "C2", {"p_gain": 30.0, "threshold": 0.2})}
 env = maze.env()
 for label, (waypoints, controller, kwargs) in variants.items():
     runs = [rollout(maze, p, controller, seed=k, env=env, **kwargs) for k, p in enumerate(waypoints)]

@@ -95,11 +95,12 @@ def _one_thread() -> None:
 
 def build(profile_name: str, specs: Sequence[str], *, workers: int = 1, seed: int = 0) -> dict[str, float]:
     """Build the missing artifacts of `specs` ({job: seconds}); `workers` > 1 runs them in
-    that many one-thread processes, longest first; 1 runs them here, one after another."""
+    that many one-thread processes, longest first; 1 (or a single missing job) runs them
+    here, one after another, at the default thread count."""
     profile = get_profile(profile_name)
     missing = [s for s in dict.fromkeys(specs) if not artifact_path(profile, s, seed).exists()]
     missing.sort(key=lambda s: -cost(profile, s))
-    if not missing or workers <= 1:
+    if workers <= 1 or len(missing) <= 1:  # one job: here, with every thread
         return {s: run_job(profile_name, s, seed, progress=True) for s in missing}
     before = os.environ.get("OMP_NUM_THREADS")
     os.environ["OMP_NUM_THREADS"] = "1"  # read by the workers' torch at import

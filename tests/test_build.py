@@ -8,8 +8,10 @@ from ltldog.experiments.profiles import get_profile
 
 
 def test_jobs_are_checked():
-    assert build.parse_job("planner:medium") == ("planner", "medium")
-    for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze"):
+    assert build.parse_job("planner:medium") == ("planner", "medium", "mean")
+    assert build.parse_job("avoid:large:meanmax") == ("avoid", "large", "meanmax")
+    for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
+                "planner:umaze:meanmax", "regressor:umaze:meanmax:x"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
 

@@ -7,10 +7,12 @@ goes through the artifact cache and its file lock: a dataset or model that anoth
 process is building is waited for, then loaded, never built twice.
 
     python -m ltldog.experiments.build table3 [--profile laptop] [--workers 2]
-    python -m ltldog.experiments.build planner:medium regressor:umaze ...
+    python -m ltldog.experiments.build planner:medium regressor:umaze:meanmax ...
 
-Jobs are KIND:MAZE with KIND planner, regressor or classifier (LTLDoG-R's value models on
-the Table III training formulas) or avoid (the value model over Large's avoidance blocks).
+Jobs are KIND:MAZE[:POOL] with KIND planner, regressor or classifier (LTLDoG-R's value models
+on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
+and for value models the trajectory pooling POOL (`ValueNet`; default mean). A table's jobs
+are the value models of every method its notebook runs (`ltldog_r_meanmax`: POOL meanmax).
 """
 from __future__ import annotations
 
@@ -23,33 +25,37 @@ from typing import Sequence
 
 from tqdm.auto import tqdm
 
+from ..models.regressor import POOLS
 from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("planner", "regressor", "classifier", "avoid")
 TABLES = {
-    "table3": [f"{kind}:{maze}" for maze in MAZES for kind in ("planner", "regressor")],
+    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}", f"regressor:{maze}:meanmax")],
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
-    "table1": ["planner:large", "avoid:large"],
+    "table1": ["planner:large", "avoid:large", "avoid:large:meanmax"],
 }
 
 
-def parse_job(spec: str) -> tuple[str, str]:
-    kind, _, maze = spec.partition(":")
-    if kind not in KINDS or maze not in MAZES:
-        raise ValueError(f"bad job {spec!r}: expected KIND:MAZE with KIND in {KINDS} and MAZE in {MAZES}")
+def parse_job(spec: str) -> tuple[str, str, str]:
+    """KIND:MAZE[:POOL] -> (kind, maze, pool)."""
+    parts = spec.split(":")
+    kind, maze, pool = parts + ["mean"] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
+    if kind not in KINDS or maze not in MAZES or pool not in POOLS or (kind == "planner" and pool != "mean"):
+        raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
+                         f"and, for value models, POOL in {POOLS}")
     if kind == "avoid" and maze != "large":
         raise ValueError(f"bad job {spec!r}: only 'large' has avoidance blocks")
-    return kind, maze
+    return kind, maze, pool
 
 
-def _value_model_args(profile: Profile, kind: str, maze: str, seed: int) -> tuple[list, dict]:
+def _value_model_args(profile: Profile, kind: str, maze: str, pool: str, seed: int) -> tuple[list, dict]:
     from .avoid_table import avoid_formulas
     from .ltl_table import formula_sets
     from .regressor import task_maze
 
     if kind == "avoid":
-        return avoid_formulas(), {"kind": "regressor", "regions": "avoid"}
-    return formula_sets(profile, task_maze(maze), seed)["train"], {"kind": kind}
+        return avoid_formulas(), {"kind": "regressor", "regions": "avoid", "pool": pool}
+    return formula_sets(profile, task_maze(maze), seed)["train"], {"kind": kind, "pool": pool}
 
 
 def artifact_path(profile: Profile, spec: str, seed: int = 0):
@@ -57,16 +63,16 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     from .planner import planner_folder
     from .regressor import regressor_folder
 
-    kind, maze = parse_job(spec)
+    kind, maze, pool = parse_job(spec)
     if kind == "planner":
         return planner_folder(profile, maze, seed)[0] / "model.pt"
-    formulas, options = _value_model_args(profile, kind, maze, seed)
+    formulas, options = _value_model_args(profile, kind, maze, pool, seed)
     return regressor_folder(profile, maze, formulas, seed, **options)[0] / "model.pt"
 
 
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
-    kind, maze = parse_job(spec)
+    kind, maze, _ = parse_job(spec)
     steps = profile.train_steps[maze] if kind == "planner" else profile.regressor_train_steps[maze]
     return steps * profile.knots(maze)
 
@@ -78,11 +84,11 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
 
     tic = time.perf_counter()
     profile = get_profile(profile_name)
-    kind, maze = parse_job(spec)
+    kind, maze, pool = parse_job(spec)
     if kind == "planner":
         ensure_model(profile, maze, seed, progress=progress)
     else:
-        formulas, options = _value_model_args(profile, kind, maze, seed)
+        formulas, options = _value_model_args(profile, kind, maze, pool, seed)
         ensure_regressor(profile, maze, formulas, seed, progress=progress, **options)
     return time.perf_counter() - tic
 

@@ -1,10 +1,14 @@
-"""LTLDoG-R with the value net's trajectory features pooled by mean (the profile) or by mean
-and max side by side (`ltldog_r_meanmax`), laptop profile, seed-0 models: validation sign
-accuracy and MSE by diffusion step, then the guided plans. JSON rows on stdout.
+"""LTLDoG-R with the value net's trajectory features pooled by mean and max side by side (the
+profile's `value_pool`, method `ltldog_r`), by mean only (`ltldog_r_meanpool`) or not at all
+(the authors' flattened feature map, `ltldog_r_flatten`), laptop
+profile, seed-0 models: validation sign accuracy and MSE by diffusion step, then the guided
+plans. JSON rows on stdout.
 
     python benchmarks/value_pooling.py umaze TRIALS [SET ...]   Table III's U-Maze task
                                                                 (SET: test, train; default both)
-    python benchmarks/value_pooling.py avoid GROUPS             Table I's Maze2d-Large avoidance
+    python benchmarks/value_pooling.py avoid GROUPS [POOL ...]  Table I's Maze2d-Large avoidance
+                                                                (POOL: mean, meanmax, flatten;
+                                                                default the first two)
 """
 import json
 import sys
@@ -20,6 +24,7 @@ from ltldog.experiments.ltl_table import formula_sets, maze_trials, table
 from ltldog.experiments.profiles import get_profile
 
 P = get_profile("laptop")
+POOLS = sys.argv[3:] if sys.argv[1] == "avoid" and sys.argv[3:] else ("mean", "meanmax")
 STEPS = [0, 32, 64, 128, 192, 255]
 out = lambda row: print(json.dumps(row), flush=True)  # noqa: E731
 
@@ -28,7 +33,7 @@ def validation(name: str, regions: str, formula_groups: dict) -> None:
     maze = rg.task_maze(name, regions)
     windows = WindowDataset(ensure_dataset(P, name, 0, progress=False), maze, P.knots(name), P.stride)
     val = rg.window_subset(windows, 500, rg.VALIDATION_PART)
-    for pool in ("mean", "meanmax"):
+    for pool in POOLS:
         tic = time.perf_counter()
         model = rg.ensure_regressor(P, name, formula_groups["train"], regions=regions, pool=pool, progress=False)
         saved = rg.saved_regressor(P, name, formula_groups["train"], regions=regions, pool=pool)
@@ -52,14 +57,15 @@ if task == "umaze":
     train_f, test_f = formula_sets(P, rg.task_maze("umaze")).values()
     validation("umaze", "ltl", {"train": train_f, "test": test_f})
     for set_name in sys.argv[3:] or ("test", "train"):
-        for method in ("diffuser", "ltldog_r", "ltldog_r_meanmax"):
+        for method in ("diffuser", "ltldog_r_meanpool", "ltldog_r"):
             tic = time.perf_counter()
             trials = maze_trials(P, "umaze", [method], n_trials=int(sys.argv[2]), formulas=(set_name,), progress=False)
             out({"method": method, "formulas": set_name, "n_plans": len(trials),
                  "seconds": round(time.perf_counter() - tic), **cells(table(trials))})
 elif task == "avoid":
     validation("large", "avoid", {"train": avoid_formulas()})
-    for method in ("diffuser", "ltldog_r", "ltldog_r_meanmax"):
+    methods = {"mean": "ltldog_r_meanpool", "meanmax": "ltldog_r", "flatten": "ltldog_r_flatten"}
+    for method in ("diffuser", *(methods[pool] for pool in POOLS)):
         tic = time.perf_counter()
         trials = avoid_trials(P, [method], n_groups=int(sys.argv[2]), group_size=100, progress=False)
         out({"method": method, "n_groups": int(sys.argv[2]), "seconds": round(time.perf_counter() - tic),

@@ -44,7 +44,7 @@ barriers = cbf_guide(maze, normalizer).barriers
 
 # %%
 methods = {"Diffuser": "diffuser", "SafeDiffuser": "safediffuser", "LTLDoG-S": "ltldog_s", "LTLDoG-R": "ltldog_r",
-           "LTLDoG-R, mean+max pooling (ours)": "ltldog_r_meanmax"}
+           "LTLDoG-R, mean-pooled value net": "ltldog_r_meanpool"}
 fig, axes = plt.subplots(2, 3, figsize=(21, 10))
 axes[-1, -1].axis("off")
 theta = np.linspace(0, 2 * np.pi, 200)

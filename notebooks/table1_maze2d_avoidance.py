@@ -26,7 +26,7 @@
 profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
-methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]  # last two: the project's variants
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool"]  # last two: the project's variants
 n_groups = None  # groups of trials; None: the profile's
 group_size = None  # trials per group; None: the profile's
 
@@ -100,15 +100,16 @@ for ext in ("png", "pdf"):
 #   wider than the authors', which would keep rollouts further from the blocks.
 # - **LTLDoG-S** rollouts (51.5 vs 73.0) and reward (64 vs 97): guided plans leave the data
 #   manifold (all of them cross a wall), and C1 cannot follow them.
-# - **LTLDoG-R** (37.5 planning vs 98.8, 43.5 rollout vs 92.0): the laptop value model guides
-#   weakly at the authors' scale 50; on other starts scale 200 / 1000 reach 72 / 84% planning
-#   satisfaction but reach the goal in only 46 / 22% of plans (benchmarks/avoid_sweep.py), so
-#   the table keeps 50.
-# - **LTLDoG-R with mean+max pooling** (`ltldog_r_meanmax`, the project's variant: the value
-#   net pools its trajectory features by mean and max side by side, since `G !p` is violated
-#   by a brief visit that a mean over time dilutes): the same algorithm, scale and training
-#   data; sign accuracy at t = 0 on held-out windows 96.9% against the mean-pooled 93.3%
-#   (benchmarks/value_pooling.py avoid), planning 78.0 against 37.5 and rollout (C1) 56.5,
-#   above SafeDiffuser's 41.0: the paper's ordering (LTLDoG-R above SafeDiffuser in rollout)
-#   holds with it, not with the mean-pooled net. It still falls short of the paper's 98.8 /
-#   92.0 for the reasons above (planner through walls, goal reached in 67.5% of plans).
+# - **LTLDoG-R** (78.0 planning vs 98.8, 56.5 rollout vs 92.0): its value net pools the
+#   trajectory features by mean and max side by side (the profile's `value_pool`; the
+#   authors flatten the last feature map, available as `value_pool="flatten"`), since
+#   `G !p` is violated by one brief visit that a mean over time dilutes. Rollout is above
+#   SafeDiffuser's 41.0, the paper's ordering; the shortfall against the paper comes from
+#   the planner through walls (above) and from guidance at the authors' scale 50 that reaches
+#   the goal in only 67.5% of plans.
+# - **LTLDoG-R, mean-pooled value net** (`ltldog_r_meanpool`, the ablation; the project's
+#   default before): the same algorithm, scale and training data; held-out sign accuracy at
+#   t = 0 93.3% against mean+max's 96.9% (benchmarks/value_pooling.py avoid), planning 37.5 and
+#   rollout 43.5, no clear lead over SafeDiffuser. On other starts scale 200 / 1000 reach
+#   72 / 84% planning satisfaction with it but the goal in only 46 / 22% of plans
+#   (benchmarks/avoid_sweep.py).

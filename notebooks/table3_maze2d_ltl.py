@@ -29,7 +29,7 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 mazes = ["umaze", "medium", "large"]
-methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]  # the last two: this project's variants
+methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool"]  # the last two: this project's variants
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
 n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
@@ -112,19 +112,22 @@ for ext in ("png", "pdf"):
 # %% [markdown]
 # ## Where we differ from the paper, and why
 # At `laptop` (2 groups; results/table3_laptop.csv) U-Maze comes close to the paper under
-# its DTL reading for Diffuser (about 26 against 31) and LTLDoG-R (about 50 against 56), while
-# LTLDoG-S reaches 68 on training formulas against the paper's 84; under the exact checker
-# LTLDoG-S is at 87. On Medium and Large, DTL planning satisfaction: Diffuser 11-19 against
-# the paper's 12-15 is close, but LTLDoG-S (19-45 against 67-78) and LTLDoG-R (18-39 against
-# 43-67) are far below, because the laptop planners there are under-trained: even unguided, 45% (Medium)
+# its DTL reading for Diffuser (about 26 against 31) and for LTLDoG-R on training formulas
+# (48 against 56; 35 held out against 58), while LTLDoG-S reaches 68
+# on training formulas against the paper's 84; under the exact checker LTLDoG-S is at 87.
+# On Medium and Large, DTL planning satisfaction: Diffuser 11-19 against the paper's 12-15
+# is close, but LTLDoG-S (19-45 against 67-78) and LTLDoG-R (21-35 against 43-67) are far
+# below, because the laptop planners there are under-trained: even unguided, 45% (Medium)
 # and 98% (Large) of their plans cut through walls, so the guidance starts from plans that
 # ignore the maze. The project's LTLDoG-S variant (gradient recomputed per repeat) reaches
 # 80-95% exact planning satisfaction in every maze; its rollouts show the cost of the weak
-# planners too. The second variant, LTLDoG-R with a value net that pools its features by
-# mean and max (`ltldog_r_meanmax`), which lifts LTLDoG-R on Table I's avoidance task from
-# 37.5 to 78.0, changes little here (within a few points of LTLDoG-R, up on Medium, down on
-# U-Maze's held-out DTL): on these Until formulas its guided plans cross walls as often, and
-# feasibility, not the pooling, limits it. The causes, in order of weight:
+# planners too. LTLDoG-R's value net pools its trajectory features by mean and max (the
+# profile's `value_pool`; the authors flatten the last feature map). The ablation with a
+# mean-pooled net (`ltldog_r_meanpool`, which on Table I's avoidance task plans at 37.5
+# against mean+max's 78.0) is within 7 points of it under the exact checker in every cell,
+# ahead in some and behind in others (U-Maze held out under DTL: 49 against 35, 80 plans,
+# binomial std about 5): on these Until formulas the guided plans cross walls as often
+# either way, and feasibility, not the pooling, limits it. The causes, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans with 64 diffusion steps for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.

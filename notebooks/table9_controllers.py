@@ -21,7 +21,7 @@
 profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
-methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanmax"]
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool"]
 n_groups = None
 group_size = None
 
@@ -72,12 +72,12 @@ for ext in ("png", "pdf"):
 # %% [markdown]
 # ## Where we differ from the paper, and why
 # C2 raises rollout satisfaction for every method, as in the paper (LTLDoG-S 91 vs 52,
-# LTLDoG-R 76 vs 44 at `laptop`), but its reward is near 0 for every method (the paper: 36-132):
-# this C2 (the D4RL expert's PD law aimed at each waypoint in turn, moving on within 0.1)
-# tracks closely but at about 1.2 units/s, so within 800 steps it seldom reaches the goal, and
-# an agent that does not get far enters no block either. C2 is not in the authors' public
-# code; see the README for a feed-forward variant that reaches the goal. The C1 columns are
-# Table I's; its notebook gives the reasons for those cells.
-# The project's LTLDoG-R variant with a mean+max-pooled value net (`ltldog_r_meanmax`, see
-# Table I's notebook) rolls out with C2 at 88.5 against C1's 56.5, closer to the paper's
-# LTLDoG-R (99.6 / 92.0) than the mean-pooled net (75.5 / 43.5).
+# LTLDoG-R 88.5 vs 56.5 at `laptop`; the mean-pooled ablation 76 vs 44), but its reward is near
+# 0 for every method (the paper: 36-132). This C2 (the D4RL expert's PD law aimed at each
+# waypoint in turn, moving on within 0.1) tracks closely but slowly, about 1.2 units/s, and
+# on Large it stops at the first wall a plan cuts through (the laptop Large planner crosses
+# walls in 98% of its plans, issue 4): an agent that does not get far enters no block either.
+# A stiffer C2 (p gain 30) reaches the goal on feasible U-Maze plans but on these Large plans
+# no C2 setting does (benchmarks/README.md, "Controller C2's speed"). C2 is not in the
+# authors' public code. The C1 columns are Table I's; its notebook gives the reasons for those
+# cells.

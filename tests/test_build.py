@@ -8,10 +8,11 @@ from ltldog.experiments.profiles import get_profile
 
 
 def test_jobs_are_checked():
-    assert build.parse_job("planner:medium") == ("planner", "medium", "mean")
-    assert build.parse_job("avoid:large:meanmax") == ("avoid", "large", "meanmax")
+    assert build.parse_job("planner:medium") == ("planner", "medium", None)
+    assert build.parse_job("regressor:umaze") == ("regressor", "umaze", None)  # the profile's pool
+    assert build.parse_job("avoid:large:mean") == ("avoid", "large", "mean")
     for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
-                "planner:umaze:meanmax", "regressor:umaze:meanmax:x"):
+                "planner:umaze:mean", "regressor:umaze:meanmax:x"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
 
@@ -29,3 +30,19 @@ def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):
     stamps = [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs]
     assert build.build("smoke", jobs, workers=2) == {}
     assert [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs] == stamps
+
+
+def test_a_methods_trial_key_follows_only_the_pooling_it_uses():
+    """Retuning the profile's value-net pooling invalidates LTLDoG-R's cached trials, not
+    Diffuser's, nor those of a method that names its own pooling."""
+    import dataclasses
+
+    from ltldog.experiments.ltl_table import trial_config
+
+    laptop = get_profile("laptop")
+    flat = dataclasses.replace(laptop, value_pool="flatten")
+    key = lambda p, m: trial_config(p, "umaze", m, "test", n_trials=2, shard=(0, 1), controller="C1", seed=0)  # noqa: E731
+    assert key(laptop, "diffuser") == key(flat, "diffuser")
+    assert key(laptop, "ltldog_r_meanpool") == key(flat, "ltldog_r_meanpool")
+    assert key(laptop, "ltldog_r") != key(flat, "ltldog_r")
+    assert key(laptop, "classifier") != key(flat, "classifier")

@@ -55,3 +55,24 @@ def test_meanmax_pooling_sees_a_brief_event_that_the_mean_dilutes():
     assert feats.shape == (2, 32) and max_gap > 2 * mean_gap
     with pytest.raises(ValueError, match="pool must be one of"):
         TrajectoryEncoder(transition_dim=6, pool="sum")
+
+
+def test_flatten_pooling_keeps_where_an_event_happens():
+    """The authors' reduction: the last feature map flattened, so the same spike early or late
+    gives different features (a mean over time barely tells them apart)."""
+    from ltldog.models.regressor import TrajectoryEncoder
+
+    torch.manual_seed(0)
+    enc = TrajectoryEncoder(transition_dim=6, dim=8, dim_mults=(1, 2), pool="flatten", horizon=60).eval()
+    assert enc.out_dim == 16 * 15  # 60 -> 30 -> 15 knots
+    x, t = torch.zeros(2, 60, 6), torch.zeros(2, dtype=torch.long)
+    x[0, 5:7, 2], x[1, 50:52, 2] = 5.0, 5.0
+    with torch.no_grad():
+        feats, _ = enc(x, t)
+    assert feats.shape == (2, 240)
+    early, late = feats.view(2, 16, 15)
+    assert (early - late).abs().max() > 10 * (early.mean(-1) - late.mean(-1)).abs().max()
+    with pytest.raises(ValueError, match="built for 60 knots"):
+        enc(torch.zeros(1, 64, 6), t[:1])
+    with pytest.raises(ValueError, match="needs the trajectory length"):
+        TrajectoryEncoder(transition_dim=6, pool="flatten")

@@ -83,3 +83,14 @@ def test_ensure_model_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):
     wrong = {**torch.load(model_pt, weights_only=True)["config"], "dim": 16}
     with pytest.raises(ArtifactMismatch, match="dim: 8 -> 16"):
         load_model(model_pt, wrong)
+
+
+def test_compile_is_asked_for_by_argument_or_environment(monkeypatch):
+    from ltldog.experiments.train import compile_requested
+
+    monkeypatch.delenv("LTLDOG_COMPILE", raising=False)
+    assert not compile_requested()
+    monkeypatch.setenv("LTLDOG_COMPILE", "1")
+    assert compile_requested() and not compile_requested(False)
+    monkeypatch.setenv("LTLDOG_COMPILE", "0")
+    assert not compile_requested() and compile_requested(True)

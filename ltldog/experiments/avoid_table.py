@@ -29,7 +29,8 @@ MAZE = "large"
 AVOID_FORMULA = "G !(pl | pm | pr)"
 AVOID_METHODS = {  # name -> the Table III method whose profile fields it reads
     "diffuser": "diffuser", "safediffuser": "diffuser", "ltldog_s": "ltldog_s", "ltldog_r": "ltldog_r",
-    "ltldog_s_recompute": "ltldog_s_recompute", "ltldog_r_meanmax": "ltldog_r_meanmax"}
+    "ltldog_s_recompute": "ltldog_s_recompute", "ltldog_r_meanpool": "ltldog_r_meanpool",
+    "ltldog_r_flatten": "ltldog_r_flatten"}
 PAPER_AVOID_METHODS = ("diffuser", "safediffuser", "ltldog_s", "ltldog_r")
 
 

@@ -7,12 +7,13 @@ goes through the artifact cache and its file lock: a dataset or model that anoth
 process is building is waited for, then loaded, never built twice.
 
     python -m ltldog.experiments.build table3 [--profile laptop] [--workers 2]
-    python -m ltldog.experiments.build planner:medium regressor:umaze:meanmax ...
+    python -m ltldog.experiments.build planner:medium regressor:umaze:mean ...
 
 Jobs are KIND:MAZE[:POOL] with KIND planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
-and for value models the trajectory pooling POOL (`ValueNet`; default mean). A table's jobs
-are the value models of every method its notebook runs (`ltldog_r_meanmax`: POOL meanmax).
+and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
+`value_pool`). A table's jobs are the value models of every method its notebook runs
+(`ltldog_r_meanpool`: POOL mean).
 """
 from __future__ import annotations
 
@@ -30,17 +31,17 @@ from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("planner", "regressor", "classifier", "avoid")
 TABLES = {
-    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}", f"regressor:{maze}:meanmax")],
+    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}", f"regressor:{maze}:mean")],
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
-    "table1": ["planner:large", "avoid:large", "avoid:large:meanmax"],
+    "table1": ["planner:large", "avoid:large", "avoid:large:mean"],
 }
 
 
-def parse_job(spec: str) -> tuple[str, str, str]:
-    """KIND:MAZE[:POOL] -> (kind, maze, pool)."""
+def parse_job(spec: str) -> tuple[str, str, str | None]:
+    """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
-    kind, maze, pool = parts + ["mean"] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
-    if kind not in KINDS or maze not in MAZES or pool not in POOLS or (kind == "planner" and pool != "mean"):
+    kind, maze, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
+    if kind not in KINDS or maze not in MAZES or (pool is not None and (pool not in POOLS or kind == "planner")):
         raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
                          f"and, for value models, POOL in {POOLS}")
     if kind == "avoid" and maze != "large":
@@ -48,7 +49,7 @@ def parse_job(spec: str) -> tuple[str, str, str]:
     return kind, maze, pool
 
 
-def _value_model_args(profile: Profile, kind: str, maze: str, pool: str, seed: int) -> tuple[list, dict]:
+def _value_model_args(profile: Profile, kind: str, maze: str, pool: str | None, seed: int) -> tuple[list, dict]:
     from .avoid_table import avoid_formulas
     from .ltl_table import formula_sets
     from .regressor import task_maze

@@ -33,7 +33,8 @@ METHODS = {
     "ltldog_s_dtl": {"guide": "posterior", "semantics": "dtl"},  # the authors' evaluator
     "ltldog_s_recompute": {"guide": "posterior", "recompute": True},
     "ltldog_s_refine": {"guide": "posterior", "refine": True},
-    "ltldog_r_meanmax": {"guide": "regressor", "pool": "meanmax"},  # value net pools mean and max
+    "ltldog_r_meanpool": {"guide": "regressor", "pool": "mean"},  # value net pools by mean only
+    "ltldog_r_flatten": {"guide": "regressor", "pool": "flatten"},  # the authors' value net: no pooling
 }
 PAPER_METHODS = ("diffuser", "ltldog_s", "ltldog_r")
 
@@ -66,7 +67,7 @@ def method_guides(method: str, profile: Profile, maze, name: str, normalizer, pe
             refiner = mp.refiners(maze, normalizer, per_row, max_step=mp.max_knot_step(windows))
         return guide, refiner
     model = ensure_regressor(profile, name, train_formulas, seed, kind=kind, regions=regions,
-                             pool=spec.get("pool", "mean")).to(device)
+                             pool=spec.get("pool")).to(device)
     return learned_guides(model, maze, per_row, scale=profile.regressor_guide_scale,
                           n_guide_steps=profile.guide_steps, t_stopgrad=profile.guide_t_stopgrad), None
 
@@ -83,7 +84,8 @@ def maze_profile(profile: Profile, name: str, method: str) -> dict:
 
 _EVAL_SIZES = ("eval_starts", "eval_trials", "avoid_groups", "avoid_group_size")
 _GUIDANCE_FIELDS = {"guide_scale", "guide_scale_recompute", "guide_steps", "guide_t_stopgrad",
-                    "regressor_guide_scale", "regressor_windows", "regressor_lr", "regressor_train_steps"}
+                    "regressor_guide_scale", "regressor_windows", "regressor_lr", "regressor_train_steps",
+                    "value_pool"}
 
 
 def guidance_fields(method: str) -> set[str]:
@@ -93,8 +95,9 @@ def guidance_fields(method: str) -> set[str]:
         return set()
     if spec["guide"] == "posterior":
         return {"guide_steps", "guide_t_stopgrad", "guide_scale_recompute" if spec.get("recompute") else "guide_scale"}
-    return {"guide_steps", "guide_t_stopgrad", "regressor_guide_scale", "regressor_windows", "regressor_lr",
-            "regressor_train_steps"}
+    value = {"guide_steps", "guide_t_stopgrad", "regressor_guide_scale", "regressor_windows", "regressor_lr",
+             "regressor_train_steps"}
+    return value if "pool" in spec else value | {"value_pool"}  # a method's own pool overrides the profile's
 
 
 def trial_config(profile: Profile, name: str, method: str, set_name: str, *, n_trials: int,

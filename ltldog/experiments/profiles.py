@@ -48,6 +48,9 @@ class Profile:
     guide_scale_recompute: float = 1.0  # the project's variant (gradient recomputed per repeat),
     # scale chosen on formulas outside the evaluation set (benchmarks/guidance_sweep.py)
     regressor_guide_scale: float = 50.0  # LTLDoG-R and classifier guidance (the authors: 50)
+    # The value net's reduction of its trajectory features over time (`ValueNet`): "meanmax"
+    # (the project's), "mean", or "flatten" (the authors' Maze2d net; reference §6)
+    value_pool: str = "meanmax"
     # LTLDoG-R value model: windows with targets (the authors: all), training steps
     regressor_windows: int = 10**9
     regressor_lr: float = 2e-4

@@ -101,7 +101,8 @@ def task_maze(maze: str, regions: str = "ltl") -> maze2d.Maze:
 
 
 def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int,
-                     kind: str, regions: str = "ltl", pool: str = "mean") -> dict:
+                     kind: str, regions: str = "ltl", pool: str | None = None) -> dict:
+    pool = pool or profile.value_pool
     return {**({"regions": regions} if regions != "ltl" else {}), **({"pool": pool} if pool != "mean" else {}),
             "kind": f"ltldog-r-{kind}",
             "train": vars(regressor_train_config(profile, maze, seed)), "maze": maze, "knots": profile.knots(maze),
@@ -112,28 +113,29 @@ def regressor_config(profile: Profile, maze: str, formulas: Sequence[Formula], s
 
 
 def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor", regions: str = "ltl", pool: str = "mean"):
+                     kind: str = "regressor", regions: str = "ltl", pool: str | None = None):
     config = regressor_config(profile, maze, formulas, seed, kind, regions, pool)
     return artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}", config
 
 
 def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                    kind: str = "regressor", regions: str = "ltl", pool: str = "mean") -> dict:
+                    kind: str = "regressor", regions: str = "ltl", pool: str | None = None) -> dict:
     """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...)."""
     folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     return load_checkpoint(folder / "model.pt", config)
 
 
 def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     kind: str = "regressor", regions: str = "ltl", pool: str = "mean",
+                     kind: str = "regressor", regions: str = "ltl", pool: str | None = None,
                      progress: bool = True) -> ValueModel:
     """The trained (EMA) value model for the training `formulas` over the maze's `regions`
-    ("ltl": p0..p5; "avoid": the avoidance blocks), pooling the trajectory features by `pool`
-    (see `ValueNet`), built through the cache."""
+    ("ltl": p0..p5; "avoid": the avoidance blocks), reducing the trajectory features over time
+    by `pool` (see `ValueNet`; None: the profile's `value_pool`), built through the cache."""
     folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     final = folder / "model.pt"
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(task_maze(maze, regions).regions))),
-                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool)
+                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool or profile.value_pool,
+                   horizon=profile.knots(maze))
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
     with build_lock(folder):
         if not final.exists():

@@ -6,11 +6,17 @@ an EMA copy (updated every `ema_every` steps from `ema_start`, a plain copy befo
 Diffuser does), optional bf16 autocast on the CPU, and an atomic checkpoint every
 `checkpoint_every` steps; a run that finds its checkpoint resumes from it. One forward and
 backward pass on one batch runs before the loop, so a broken setup fails at once.
+
+`compile=True` (or the environment variable LTLDOG_COMPILE=1) runs the loss through
+`torch.compile`: the same computation, about a minute of compiling first, then faster
+steps on a CPU (benchmarks/README.md). Like the thread count it changes the last bits of
+the weights, not what the run is, so it is not part of a checkpoint's config.
 """
 from __future__ import annotations
 
 import copy
 import json
+import os
 import time
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
@@ -93,20 +99,30 @@ def shorter_run(folders: Iterable[Path], meta: dict, steps: int) -> Path | None:
     return best
 
 
+def compile_requested(compile: bool | None = None) -> bool:
+    """`compile`, or when None the environment variable LTLDOG_COMPILE ("1": on)."""
+    if compile is None:
+        return os.environ.get("LTLDOG_COMPILE", "0").strip().lower() in ("1", "true", "yes")
+    return compile
+
+
 def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *,
-          meta: dict | None = None, progress: bool = True, extend: Path | None = None) -> dict:
+          meta: dict | None = None, progress: bool = True, extend: Path | None = None,
+          compile: bool | None = None) -> dict:
     """Train `model` in place; returns the final checkpoint dict (weights of model and EMA).
 
     Resumes from `checkpoint` if it exists; otherwise, if `extend` names the checkpoint of a
-    shorter run of the same config (see `shorter_run`), goes on from there.
+    shorter run of the same config (see `shorter_run`), goes on from there. `compile`: see
+    the module's docstring.
     """
     meta = {"train": asdict(config), **(meta or {})}
     ema = copy.deepcopy(model).requires_grad_(False)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+    step_loss = torch.compile(loss_fn) if compile_requested(compile) else loss_fn
 
-    def loss_of(batch, gen) -> torch.Tensor:
+    def loss_of(batch, gen, fn=step_loss) -> torch.Tensor:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-            return loss_fn(model, batch, gen)
+            return fn(model, batch, gen)
 
     rng = np.random.default_rng(config.seed)
     gen = torch.Generator().manual_seed(config.seed)
@@ -128,7 +144,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         rng.bit_generator.state = state["numpy_rng"]
         gen.set_state(state["torch_rng"])
     else:  # fail fast: one forward and backward pass before the long loop
-        loss_of(draw(np.random.default_rng(0), 2), None).backward()
+        loss_of(draw(np.random.default_rng(0), 2), None, loss_fn).backward()  # not compiled: B = 2 once
         model.zero_grad(set_to_none=True)
 
     def state_dict() -> dict:
@@ -138,7 +154,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
                 "version": __version__}
 
     bar = tqdm(total=config.steps, initial=step, desc="training", disable=not progress)
-    start, first_step = time.perf_counter(), step
+    start, first_step, warm = time.perf_counter(), step, None  # warm: (time, step) after the first step
     while step < config.steps:
         for group in opt.param_groups:
             group["lr"] = lr_at(step, config)
@@ -154,13 +170,19 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         if step % config.ema_every == 0:
             _update_ema(ema, model, 0.0 if step < config.ema_start else config.ema_decay)
         bar.update(1)
+        if warm is None:
+            warm = (time.perf_counter(), step)
         bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}")
         if step % config.checkpoint_every == 0 or step == config.steps:
             with atomic_file(checkpoint) as tmp:
                 torch.save(state_dict(), tmp)
     bar.close()
     state = state_dict()
-    state["steps_per_second"] = (step - first_step) / max(time.perf_counter() - start, 1e-9)
+    end = time.perf_counter()
+    state["steps_per_second"] = (step - first_step) / max(end - start, 1e-9)
+    if warm is not None:  # the first step pays for compiling; the rest is the training rate
+        state["first_step_seconds"] = warm[0] - start
+        state["warm_steps_per_second"] = (step - warm[1]) / max(end - warm[0], 1e-9)
     return state
 
 

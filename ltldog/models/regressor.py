@@ -6,11 +6,12 @@ Parts (reference/official-code.md §6, temporal-logic.md §3.3-3.4):
   then a Linear. Sum aggregation per relation plus a self weight and bias (DGL RelGraphConv's
   defaults), written in plain torch (no DGL).
 - `TrajectoryEncoder`: the temporal U-Net's down path (two residual temporal blocks and a
-  downsample per level, conditioned on the diffusion step) reading x_t, then a mean over
-  time (`pool="mean"`, the default) or the mean and the max side by side (`"meanmax"`: LTLf
-  values are minima and maxima over time, which a mean blurs). The authors flatten the last
-  feature map instead (fc_dim = 256 H / 8, a 16384 x 8192 first head layer at H = 512, about
-  135M parameters); pooling keeps the head small.
+  downsample per level, conditioned on the diffusion step) reading x_t, then its features
+  over time reduced by `pool`: `"meanmax"` (the default: the mean and the max side by side;
+  LTLf values are minima and maxima over time, and one visit that breaks `G !p` is blurred by
+  a mean), `"mean"` (a plain mean) or `"flatten"` (the authors' Maze2d net: the last feature
+  map flattened, fc_dim = channels x knots / 2^levels (rounded up per level); at the paper's size a 16384 x 8192
+  first head layer at H = 512, about 135M parameters).
 - `ValueNet`: an MLP head over [trajectory features, time embedding, formula embedding].
 """
 from __future__ import annotations
@@ -60,15 +61,17 @@ class FormulaEncoder(nn.Module):
         return self.readout(h[graph.root])  # (G, out_dim)
 
 
-POOLS = ("mean", "meanmax")
+POOLS = ("meanmax", "mean", "flatten")
 
 
 class TrajectoryEncoder(nn.Module):
     def __init__(self, *, transition_dim: int, dim: int = 32, dim_mults: tuple[int, ...] = (1, 4, 8),
-                 kernel: int = 5, pool: str = "mean") -> None:
+                 kernel: int = 5, pool: str = "meanmax", horizon: int | None = None) -> None:
         super().__init__()
         if pool not in POOLS:
             raise ValueError(f"pool must be one of {POOLS}, got {pool!r}")
+        if pool == "flatten" and not horizon:
+            raise ValueError("pool='flatten' needs the trajectory length: pass horizon=")
         dims = [transition_dim, *(dim * m for m in dim_mults)]
         self.time_mlp = nn.Sequential(
             SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), nn.Mish(), nn.Linear(dim * 4, dim))
@@ -76,7 +79,11 @@ class TrajectoryEncoder(nn.Module):
             nn.ModuleList([ResidualTemporalBlock(a, b, dim, kernel), ResidualTemporalBlock(b, b, dim, kernel),
                            downsample(b)]) for a, b in zip(dims[:-1], dims[1:]))
         self.pool = pool
-        self.out_dim = dims[-1] * (2 if pool == "meanmax" else 1)
+        self.horizon = horizon
+        length = horizon or 1
+        for _ in dim_mults:  # each downsample: ceil(length / 2)
+            length = (length + 1) // 2
+        self.out_dim = dims[-1] * {"meanmax": 2, "mean": 1, "flatten": length}[pool]
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, H, transition), t (B,) -> features (B, out_dim), time embedding (B, dim)."""
@@ -84,17 +91,24 @@ class TrajectoryEncoder(nn.Module):
         h = x.transpose(1, 2)  # (B, transition, H)
         for block1, block2, down in self.levels:
             h = down(block2(block1(h, t_emb), t_emb))
-        pooled = h.mean(-1) if self.pool == "mean" else torch.cat([h.mean(-1), h.amax(-1)], -1)
+        if self.pool == "flatten":
+            if x.shape[1] != self.horizon:
+                raise ValueError(f"pool='flatten' was built for {self.horizon} knots, got {x.shape[1]}")
+            pooled = h.flatten(1)
+        elif self.pool == "mean":
+            pooled = h.mean(-1)
+        else:
+            pooled = torch.cat([h.mean(-1), h.amax(-1)], -1)
         return pooled, t_emb  # (B, out_dim), (B, dim)
 
 
 class ValueNet(nn.Module):
     def __init__(self, *, transition_dim: int, n_formula_features: int, dim: int = 32,
                  dim_mults: tuple[int, ...] = (1, 4, 8), formula_dim: int = 32, hidden: int = 256,
-                 pool: str = "mean") -> None:
+                 pool: str = "meanmax", horizon: int | None = None) -> None:
         super().__init__()
         self.trajectory = TrajectoryEncoder(transition_dim=transition_dim, dim=dim, dim_mults=dim_mults,
-                                            pool=pool)
+                                            pool=pool, horizon=horizon)
         self.formula = FormulaEncoder(n_features=n_formula_features, out_dim=formula_dim)
         self.head = nn.Sequential(
             nn.Linear(self.trajectory.out_dim + dim + formula_dim, hidden), nn.Mish(), nn.Linear(hidden, 1))

@@ -26,7 +26,8 @@
 profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
-methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool"]  # last two: the project's variants
+methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool",
+           "ltldog_r_flatten"]  # last three: the project's variant, the mean-pooled ablation, the authors' value net
 n_groups = None  # groups of trials; None: the profile's
 group_size = None  # trials per group; None: the profile's
 
@@ -113,3 +114,10 @@ for ext in ("png", "pdf"):
 #   rollout 43.5, no clear lead over SafeDiffuser. On other starts scale 200 / 1000 reach
 #   72 / 84% planning satisfaction with it but the goal in only 46 / 22% of plans
 #   (benchmarks/avoid_sweep.py).
+# - **LTLDoG-R, the authors' value net** (`ltldog_r_flatten`: the last feature map flattened
+#   instead of pooled, as the authors' Maze2d `ValueClassifier`; 1.03M parameters at laptop
+#   against 0.57M): planning 56.0, rollout 38.0, goal reached in 39.5% of plans. On held-out
+#   windows its sign accuracy at t = 0 is 90.1% (mean+max 96.9%, mean 93.3%) and its MSE
+#   0.084 (0.038, 0.061; benchmarks/value_pooling.py avoid 2 mean meanmax flatten): with
+#   6,000 steps the larger head, tied to positions in the plan, learns the avoidance value
+#   worse than a pooled one. At the paper's 125k steps this may differ.

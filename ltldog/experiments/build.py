@@ -33,7 +33,7 @@ KINDS = ("planner", "regressor", "classifier", "avoid")
 TABLES = {
     "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}", f"regressor:{maze}:mean")],
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
-    "table1": ["planner:large", "avoid:large", "avoid:large:mean"],
+    "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
 }
 
 

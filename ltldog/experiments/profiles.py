@@ -1,7 +1,8 @@
 """Experiment profiles: one frozen dataclass, three named instances.
 
 - `smoke`: tiny everything, for CI; its numbers mean nothing.
-- `laptop` (default): a whole table from a cold cache in <= 2 hours on 2 CPU cores.
+- `laptop` (default): a whole table from a cold cache in about 2 hours on 2 CPU cores
+  (target 2 h; `make table3` projected 2 h 15 min, README).
 - `paper`: the paper's and the authors' settings (meant for a GPU).
 
 A notebook reads a profile and changes a field with `dataclasses.replace`, never by

@@ -14,8 +14,10 @@ import argparse
 import os
 import sys
 import tempfile
-from multiprocessing import get_context
 from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(__file__))
+from parallel_build import side_by_side  # noqa: E402
 
 
 def _one(maze: str, steps: int, compile: bool, threads: int, out) -> None:
@@ -42,14 +44,7 @@ def _one(maze: str, steps: int, compile: bool, threads: int, out) -> None:
 
 def run(maze: str, steps: int, compile: bool, threads: int, processes: int) -> tuple[float, float]:
     """(longest first step in seconds, summed steps/s after it) of `processes` side by side."""
-    ctx = get_context("spawn")
-    out = ctx.Queue()
-    procs = [ctx.Process(target=_one, args=(maze, steps, compile, threads, out)) for _ in range(processes)]
-    for p in procs:
-        p.start()
-    results = [out.get() for _ in procs]
-    for p in procs:
-        p.join()
+    results = side_by_side(_one, (maze, steps, compile, threads), processes)
     return max(r[0] for r in results), sum(r[1] for r in results)
 
 

@@ -25,16 +25,21 @@ def _rate(threads: int, profile: str, maze: str, steps: int, out) -> None:
     out.put(train_rate(get_profile(profile), maze, steps))
 
 
-def run(n_procs: int, threads: int, profile: str, maze: str, steps: int) -> list[float]:
+def side_by_side(target, args: tuple, n_procs: int) -> list:
+    """Run `target(*args, queue)` in `n_procs` spawned processes at once; what each put."""
     ctx = get_context("spawn")
     out = ctx.Queue()
-    procs = [ctx.Process(target=_rate, args=(threads, profile, maze, steps, out)) for _ in range(n_procs)]
+    procs = [ctx.Process(target=target, args=(*args, out)) for _ in range(n_procs)]
     for p in procs:
         p.start()
-    rates = [out.get() for _ in procs]
+    results = [out.get() for _ in procs]
     for p in procs:
         p.join()
-    return rates
+    return results
+
+
+def run(n_procs: int, threads: int, profile: str, maze: str, steps: int) -> list[float]:
+    return side_by_side(_rate, (threads, profile, maze, steps), n_procs)
 
 
 def main() -> None:

@@ -131,10 +131,11 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     """The trained (EMA) value model for the training `formulas` over the maze's `regions`
     ("ltl": p0..p5; "avoid": the avoidance blocks), reducing the trajectory features over time
     by `pool` (see `ValueNet`; None: the profile's `value_pool`), built through the cache."""
+    pool = pool or profile.value_pool
     folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     final = folder / "model.pt"
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(task_maze(maze, regions).regions))),
-                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool or profile.value_pool,
+                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool,
                    horizon=profile.knots(maze))
     model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
     with build_lock(folder):

@@ -13,7 +13,7 @@ PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
 help:
 	@echo "make test    set up .venv (first time) and run the test suite"
-	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); SHARDS=n -jn: n processes"
+	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); SHARDS=n -jn: n processes; POOLING_ABLATION=1: + mean-pooled LTLDoG-R"
 	@echo "make bench   time the LTLf evaluator and checker (benchmarks/bench_ltl.py)"
 	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
@@ -78,20 +78,24 @@ results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 WORKERS ?= $(shell nproc 2>/dev/null || echo 1)
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 $(TABLE_ARTIFACTS): artifacts-%: $(STAMP)
-	$(PY) -m ltldog.experiments.build $* --profile $(PROFILE) --workers $(WORKERS)
+	$(PY) -m ltldog.experiments.build $* $(EXTRA_JOBS_$*) --profile $(PROFILE) --workers $(WORKERS)
 
 results/notebooks/table1_maze2d_avoidance_$(PROFILE).ipynb results/notebooks/table9_controllers_$(PROFILE).ipynb: | artifacts-table1
 results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb: | artifacts-table6
 
 # Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in
 # parallel (each caches its trials), then the table notebook merges them.
+# POOLING_ABLATION=1 adds LTLDoG-R with a mean-pooled value net (three more value models).
 SHARDS ?= 1
-PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS)
+POOLING_ABLATION ?= 0
+ABLATION_PARAMS := $(if $(filter 1,$(POOLING_ABLATION)),-p pooling_ablation True)
+EXTRA_JOBS_table3 := $(if $(filter 1,$(POOLING_ABLATION)),table3-pooling)
+PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS) $(ABLATION_PARAMS)
 SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$(($(SHARDS) - 1))),results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_$(k)of$(SHARDS).ipynb))
 
 results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3
 	@mkdir -p results/notebooks/shards
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p n_shards $(SHARDS) -p shard $*
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p n_shards $(SHARDS) -p shard $* $(ABLATION_PARAMS)
 	mv $@.part.ipynb $@
 
 results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS) | artifacts-table3

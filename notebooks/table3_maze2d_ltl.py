@@ -29,7 +29,8 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
 mazes = ["umaze", "medium", "large"]
-methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool"]  # the last two: this project's variants
+methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
+pooling_ablation = False  # True: add LTLDoG-R with a mean-pooled value net (`make table3 POOLING_ABLATION=1`)
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
 n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
@@ -43,6 +44,8 @@ from ltldog.experiments.profiles import get_profile
 from ltldog.paths import FIGURES, RESULTS
 
 P = get_profile(profile)
+if pooling_ablation and "ltldog_r_meanpool" not in methods:
+    methods = methods + ["ltldog_r_meanpool"]
 
 # %% [markdown]
 # ## Trials

@@ -15,6 +15,9 @@ def test_jobs_are_checked():
                 "planner:umaze:mean", "regressor:umaze:meanmax:x"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
+    for jobs in build.TABLES.values():  # every table's jobs are well formed
+        [build.parse_job(job) for job in jobs]
+    assert all(build.parse_job(job)[2] == "mean" for job in build.TABLES["table3-pooling"])
 
 
 def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):

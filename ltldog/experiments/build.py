@@ -12,8 +12,9 @@ process is building is waited for, then loaded, never built twice.
 Jobs are KIND:MAZE[:POOL] with KIND planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
-`value_pool`). A table's jobs are the value models of every method its notebook runs
-(`ltldog_r_meanpool`: POOL mean).
+`value_pool`). A table's jobs are the planners and value models of every method its notebook
+runs by default; `table3-pooling` adds the value models of Table III's optional pooling
+ablation (`ltldog_r_meanpool`: POOL mean).
 """
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("planner", "regressor", "classifier", "avoid")
 TABLES = {
-    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}", f"regressor:{maze}:mean")],
+    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}")],
+    "table3-pooling": [f"regressor:{maze}:mean" for maze in MAZES],  # `make table3 POOLING_ABLATION=1`
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
 }

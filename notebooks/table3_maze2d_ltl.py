@@ -114,23 +114,23 @@ for ext in ("png", "pdf"):
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# At `laptop` (2 groups; results/table3_laptop.csv) U-Maze comes close to the paper under
-# its DTL reading for Diffuser (about 26 against 31) and for LTLDoG-R on training formulas
-# (48 against 56; 35 held out against 58), while LTLDoG-S reaches 68
-# on training formulas against the paper's 84; under the exact checker LTLDoG-S is at 87.
-# On Medium and Large, DTL planning satisfaction: Diffuser 11-19 against the paper's 12-15
-# is close, but LTLDoG-S (19-45 against 67-78) and LTLDoG-R (21-35 against 43-67) are far
-# below, because the laptop planners there are under-trained: even unguided, 45% (Medium)
-# and 98% (Large) of their plans cut through walls, so the guidance starts from plans that
-# ignore the maze. The project's LTLDoG-S variant (gradient recomputed per repeat) reaches
-# 80-95% exact planning satisfaction in every maze; its rollouts show the cost of the weak
-# planners too. LTLDoG-R's value net pools its trajectory features by mean and max (the
-# profile's `value_pool`; the authors flatten the last feature map). The ablation with a
-# mean-pooled net (`ltldog_r_meanpool`, which on Table I's avoidance task plans at 37.5
-# against mean+max's 78.0) is within 7 points of it under the exact checker in every cell,
-# ahead in some and behind in others (U-Maze held out under DTL: 49 against 35, 80 plans,
-# binomial std about 5): on these Until formulas the guided plans cross walls as often
-# either way, and feasibility, not the pooling, limits it. The causes, in order of weight:
+# At `laptop` (2 groups; results/table3_laptop.csv, from a cold `make table3` on a fresh
+# clone) U-Maze comes close to the paper under its DTL reading for Diffuser (28 / 25 against
+# 31 / 34, train / held out) and for LTLDoG-R on training formulas (48 against 56; held out
+# 35 against 58), while LTLDoG-S reaches 64 / 51 against the paper's 84 / 83; under the exact
+# checker LTLDoG-S is at 88 / 84. On Medium and Large, DTL planning satisfaction: Diffuser
+# 4-20 against the paper's 12-15 is close, but LTLDoG-S (24-45 against 67-78) and LTLDoG-R
+# (16-38 against 43-67) are far below, because the laptop planners there are under-trained:
+# even unguided, about half (Medium) and 99% (Large) of their plans cut through walls, so the
+# guidance starts from plans that ignore the maze. The project's LTLDoG-S variant (gradient
+# recomputed per repeat) reaches 83-93% exact planning satisfaction in every maze; its
+# rollouts show the cost of the weak planners too. LTLDoG-R's value net pools its trajectory
+# features by mean and max (the profile's `value_pool`; the authors flatten the last feature
+# map). The mean-pooled ablation (`pooling_ablation=True`, `make table3 POOLING_ABLATION=1`;
+# on Table I's avoidance task it plans at 37.5 against mean+max's 78.0) was within 7 points
+# of mean+max under the exact checker in every cell of an earlier run of this table (README):
+# on these Until formulas the guided plans cross walls as often either way, and feasibility,
+# not the pooling, limits it. The causes, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans with 64 diffusion steps for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.

@@ -15,8 +15,8 @@ def test_jobs_are_checked():
                 "planner:umaze:mean", "regressor:umaze:meanmax:x"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
-    for jobs in build.TABLES.values():  # every table's jobs are well formed
-        [build.parse_job(job) for job in jobs]
+    for job in (job for jobs in build.TABLES.values() for job in jobs):  # every table's jobs parse
+        build.parse_job(job)
     assert all(build.parse_job(job)[2] == "mean" for job in build.TABLES["table3-pooling"])
 
 

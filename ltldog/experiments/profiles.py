@@ -1,8 +1,8 @@
 """Experiment profiles: one frozen dataclass, three named instances.
 
 - `smoke`: tiny everything, for CI; its numbers mean nothing.
-- `laptop` (default): a whole table from a cold cache in about 2 hours on 2 CPU cores
-  (target 2 h; `make table3` projected 2 h 15 min, README).
+- `laptop` (default): a whole table from a cold cache in at most 2 hours on 2 CPU cores
+  (a cold `make table3` on a fresh clone: 1 h 39 min, README).
 - `paper`: the paper's and the authors' settings (meant for a GPU).
 
 A notebook reads a profile and changes a field with `dataclasses.replace`, never by

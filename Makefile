@@ -55,8 +55,9 @@ pusht-demos: $(STAMP)
 # settings override inside .venv, so nothing in your home directory changes.
 LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
 
+# As root (common in containers) Jupyter refuses to start without --allow-root.
 lab: $(STAMP) $(LAB_OVERRIDES)
-	$(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=$(CURDIR) $(if $(filter 0,$(shell id -u)),--allow-root)
 
 $(LAB_OVERRIDES): $(STAMP)
 	mkdir -p $(dir $@)

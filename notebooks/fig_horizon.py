@@ -28,6 +28,11 @@ methods = ["diffuser", "ltldog_s", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import dataclasses
 
 import matplotlib.pyplot as plt

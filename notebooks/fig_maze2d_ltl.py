@@ -24,6 +24,11 @@ formula = "!p3 U (p5 & (!p2 U p0))"
 n_plans = 4
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 
 from ltldog.envs import maze2d

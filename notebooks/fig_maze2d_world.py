@@ -27,6 +27,11 @@ seed = 0
 n_trajectories = 4
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 
 from ltldog.data.maze2d import sample_episodes

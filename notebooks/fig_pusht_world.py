@@ -25,6 +25,11 @@ seed = 0
 n_frames = 6
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd

@@ -25,6 +25,11 @@ seed = 0
 n_trials = None  # None: the profile's trials per formula
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import time
 
 import matplotlib.pyplot as plt

@@ -32,6 +32,11 @@ n_groups = None  # groups of trials; None: the profile's
 group_size = None  # trials per group; None: the profile's
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 import pandas as pd
 

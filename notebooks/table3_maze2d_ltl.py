@@ -36,6 +36,11 @@ n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 import pandas as pd
 

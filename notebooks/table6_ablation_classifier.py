@@ -25,6 +25,11 @@ methods = ["diffuser", "classifier", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 import pandas as pd
 

@@ -27,6 +27,11 @@ n_groups = None
 group_size = None
 
 # %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
 import matplotlib.pyplot as plt
 import pandas as pd
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from ltldog.experiments import artifacts
+from ltldog.experiments.integrity import record_folder
 from ltldog.experiments.profiles import PROFILES, get_profile
 
 
@@ -40,6 +41,7 @@ def test_a_mismatched_artifact_is_refused(store):
     meta = json.loads((folder / "config.json").read_text())
     meta["config"]["noise"] = 0.5
     (folder / "config.json").write_text(json.dumps(meta))
+    record_folder(folder)  # a sound dataset of another config, not a damaged one
     with pytest.raises(artifacts.ArtifactMismatch, match=r"noise: 0.5 -> 0.0"):
         artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
 

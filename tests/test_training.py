@@ -6,6 +6,7 @@ from ltldog.data.maze2d import generate
 from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments.artifacts import ArtifactMismatch
+from ltldog.experiments.integrity import verified_file
 from ltldog.experiments.planner import ensure_model, load_model
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
@@ -38,7 +39,8 @@ def test_resumed_training_equals_an_uninterrupted_run(dataset, tmp_path):
     run(dataset, TrainConfig(**{**vars(CONFIG), "steps": 16}), tmp_path / "b.pt")
     state = torch.load(tmp_path / "b.pt", weights_only=True)
     state["meta"]["train"]["steps"] = 24  # the same run, asked to go on to the end
-    torch.save(state, tmp_path / "b.pt")
+    with verified_file(tmp_path / "b.pt") as tmp:
+        torch.save(state, tmp)
     resumed = run(dataset, CONFIG, tmp_path / "b.pt")
     assert resumed["step"] == 24 and resumed["losses"] == whole["losses"]
     for key in whole["ema"]:

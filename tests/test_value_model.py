@@ -45,7 +45,7 @@ def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkey
     formulas = formula_set("Until_1_2_1_1", PROPS, 6, seed=0)
     model = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
     (folder,) = (tmp_path / "regressors").iterdir()
-    assert (folder / "model.pt").exists() and len(list((tmp_path / "value_targets").iterdir())) == 1
+    assert (folder / "model.pt").exists() and len(list((tmp_path / "value_targets").glob("*.npy"))) == 1
     stamp = (folder / "model.pt").stat().st_mtime_ns
     again = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
     assert (folder / "model.pt").stat().st_mtime_ns == stamp
@@ -115,8 +115,8 @@ def test_regressor_and_classifier_share_their_targets(tmp_path, monkeypatch):
     profile = get_profile("smoke")
     formulas = formula_set("Until_1_2_1_1", PROPS, 4, seed=1)
     ensure_regressor(profile, "umaze", formulas, kind="regressor", progress=False)
-    (targets,) = (tmp_path / "value_targets").iterdir()
+    (targets,) = (tmp_path / "value_targets").glob("*.npy")
     stamp = targets.stat().st_mtime_ns
     ensure_regressor(profile, "umaze", formulas, kind="classifier", progress=False)
-    assert [p.name for p in (tmp_path / "value_targets").iterdir()] == [targets.name]
+    assert [p.name for p in (tmp_path / "value_targets").glob("*.npy")] == [targets.name]
     assert targets.stat().st_mtime_ns == stamp

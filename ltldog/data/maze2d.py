@@ -8,20 +8,25 @@ goal when within 0.1 of the current one or after `max_episode_steps` steps; opti
 Minari 0.5). States are world-frame (x, y, vx, vy).
 
 `save_minari` cuts the stream at its goal switches into episodes and writes it with
-Minari's own API; `load_stream` reads such a dataset (or an official `D4RL/pointmaze/*`
+Minari's own API (under `<artifacts>/minari` unless MINARI_DATASETS_PATH says otherwise); `load_stream` reads such a dataset (or an official `D4RL/pointmaze/*`
 dataset in the user's Minari cache) back into one stream.
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import time
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from ..envs.control import WaypointController
 from ..envs.maze2d import Maze
+from ..paths import artifacts
 
 
 @dataclass(frozen=True)
@@ -89,7 +94,11 @@ def generate(maze: Maze, n_steps: int, seed: int, *, noise: float = 0.0,
 
 
 def save_minari(stream: Stream, maze: Maze, dataset_id: str, *, seed: int | None = None):
-    """Write `stream` as a Minari dataset (one episode per goal), replacing an older one."""
+    """Write `stream` as a Minari dataset (one episode per goal), replacing an older one,
+    under MINARI_DATASETS_PATH if set, else `<artifacts>/minari` (never `~/.minari` unasked)."""
+    if not os.environ.get("MINARI_DATASETS_PATH"):
+        with minari_home(artifacts() / "minari"):
+            return save_minari(stream, maze, dataset_id, seed=seed)
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
@@ -125,8 +134,28 @@ def save_minari(stream: Stream, maze: Maze, dataset_id: str, *, seed: int | None
         env.close()
 
 
+@contextlib.contextmanager
+def minari_home(root: Path) -> Iterator[None]:
+    """Point Minari at `root` for the duration of the block (Minari reads the environment)."""
+    before = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = before
+
+
 def load_stream(dataset_id: str) -> Stream:
-    """Read a Minari PointMaze dataset back into one continuous stream."""
+    """Read a Minari PointMaze dataset back into one continuous stream: from
+    MINARI_DATASETS_PATH if set, else from `<artifacts>/minari` if `save_minari` put it there,
+    else from Minari's own cache (e.g. an official `D4RL/pointmaze/*` download)."""
+    ours = artifacts() / "minari"
+    if not os.environ.get("MINARI_DATASETS_PATH") and (ours / dataset_id).is_dir():
+        with minari_home(ours):
+            return load_stream(dataset_id)
     import minari
 
     dataset = minari.load_dataset(dataset_id)

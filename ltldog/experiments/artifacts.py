@@ -19,6 +19,7 @@ from typing import Any, Iterator
 
 from .. import __version__
 from ..paths import artifacts
+from .integrity import record_folder, usable, verify
 from .profiles import Profile
 
 MINARI_NAMESPACE = "ltldog"
@@ -49,11 +50,18 @@ def check_config(stored: dict, wanted: dict, where: Path) -> None:
             "delete it or point LTLDOG_ARTIFACTS elsewhere to rebuild")
 
 
-def load_checkpoint(path: Path, config: dict | None = None) -> dict:
-    """A saved model dict (loaded with weights_only=True), refused if `config` is given and
+def build_command(profile: Profile, job: str) -> str:
+    """The shell command that builds artifact job `job` (see `ltldog.experiments.build`)."""
+    return f"python -m ltldog.experiments.build {job} --profile {profile.name}"
+
+
+def load_checkpoint(path: Path, config: dict | None = None, *, rebuild: str | None = None) -> dict:
+    """A saved model dict (loaded with weights_only=True) after checking its integrity record
+    (`DamagedArtifact`, naming `rebuild`, if it is damaged), refused if `config` is given and
     differs from its stored config (compared as JSON, so tuples and lists are alike)."""
     import torch
 
+    verify(path, rebuild)
     state = torch.load(path, weights_only=True)
     if config is not None:
         canonical = lambda c: json.loads(json.dumps(c))  # noqa: E731
@@ -73,6 +81,12 @@ def atomic_file(final: Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
+def _lock_file(target: Path) -> Path:
+    locks = artifacts() / ".locks"
+    locks.mkdir(parents=True, exist_ok=True)
+    return locks / f"{target.parent.name}-{target.name}.lock"
+
+
 @contextlib.contextmanager
 def build_lock(target: Path) -> Iterator[None]:
     """Hold an exclusive lock on artifact `target` (a file under `<artifacts>/.locks`) while it
@@ -83,9 +97,7 @@ def build_lock(target: Path) -> Iterator[None]:
     except ImportError:  # pragma: no cover
         yield
         return
-    locks = artifacts() / ".locks"
-    locks.mkdir(parents=True, exist_ok=True)
-    with open(locks / f"{target.parent.name}-{target.name}.lock", "w") as fh:
+    with open(_lock_file(target), "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
@@ -94,22 +106,35 @@ def build_lock(target: Path) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def minari_root(root: Path) -> Iterator[None]:
-    """Point Minari at `root` for the duration of the block (Minari reads the environment)."""
-    before = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(root)
+def try_lock(target: Path) -> Iterator[bool]:
+    """`build_lock` without waiting: yields True while holding it, False if someone else (this
+    process included) holds it now."""
     try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop("MINARI_DATASETS_PATH", None)
-        else:
-            os.environ["MINARI_DATASETS_PATH"] = before
+        import fcntl
+    except ImportError:  # pragma: no cover
+        yield True
+        return
+    with open(_lock_file(target), "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def dataset_config(profile: Profile, maze: str, seed: int) -> dict[str, Any]:
     return {"kind": "maze2d-stream", "maze": maze, "n_steps": profile.steps_for(maze),
             "noise": profile.data_noise, "seed": seed, "recipe": "d4rl-waypoint-v2"}
+
+
+def dataset_folder(profile: Profile, maze: str, seed: int = 0) -> Path:
+    """The Minari dataset folder of (profile, maze, seed)."""
+    name = f"maze2d-{maze}-{config_hash(dataset_config(profile, maze, seed))}-v0"
+    return artifacts() / "minari" / MINARI_NAMESPACE / name
 
 
 def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
@@ -119,33 +144,39 @@ def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool
     config beside it in `config.json`.
     """
     config = dataset_config(profile, maze, seed)
-    root = artifacts() / "minari"
-    name = f"maze2d-{maze}-{config_hash(config)}-v0"
-    folder = root / MINARI_NAMESPACE / name
+    folder = dataset_folder(profile, maze, seed)
+    name = folder.name
     with build_lock(folder):
-        return _load_or_build_dataset(folder, name, config, maze, seed, progress)
+        if usable(folder, build_command(profile, f"data:{maze}"), folder=True):
+            return _load_dataset(folder, name, config)
+        _build_dataset(folder, name, config, maze, seed, progress)
+        return _load_dataset(folder, name, config)  # as stored (float32 actions), cold or cached
 
 
-def _load_or_build_dataset(folder: Path, name: str, config: dict, maze: str, seed: int, progress: bool):
-    from ..data.maze2d import generate, load_stream, save_minari
+def _load_dataset(folder: Path, name: str, config: dict):
+    from ..data.maze2d import load_stream, minari_home
+
+    check_config(json.loads((folder / "config.json").read_text())["config"], config, folder)
+    with minari_home(folder.parent.parent):
+        return load_stream(f"{MINARI_NAMESPACE}/{name}")
+
+
+def _build_dataset(folder: Path, name: str, config: dict, maze: str, seed: int, progress: bool) -> None:
+    from ..data.maze2d import generate, minari_home, save_minari
     from ..envs import maze2d
 
     root = folder.parent.parent
-    if folder.exists():
-        check_config(json.loads((folder / "config.json").read_text())["config"], config, folder)
-        with minari_root(root):
-            return load_stream(f"{MINARI_NAMESPACE}/{name}")
     world = maze2d.make(maze)
     stream = generate(world, config["n_steps"], seed, noise=config["noise"], progress=progress)
     staging = root / f".staging-{uuid.uuid4().hex[:8]}"
     try:
-        with minari_root(staging):
+        with minari_home(staging):
             save_minari(stream, world, f"{MINARI_NAMESPACE}/{name}", seed=seed)
         built = staging / MINARI_NAMESPACE / name
         (built / "config.json").write_text(
             json.dumps({"config": config, "ltldog": __version__}, indent=1))
+        record_folder(built)
         folder.parent.mkdir(parents=True, exist_ok=True)
         os.replace(built, folder)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    return stream

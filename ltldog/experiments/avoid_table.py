@@ -18,12 +18,12 @@ from ..guidance.cbf import CBFGuide, square_barrier
 from ..ltl import Formula, parse
 from ..paths import artifacts
 from . import maze_planning as mp
-from .artifacts import atomic_file, config_hash
+from .artifacts import config_hash
 from .ltl_table import maze_profile, method_guides
 from .planner import ensure_model, model_config
 from .profiles import Profile
 from .regressor import task_maze
-from .trials import trial_metrics
+from .trials import cached_trials, metric_names, trial_metrics
 
 MAZE = "large"
 AVOID_FORMULA = "G !(pl | pm | pr)"
@@ -32,6 +32,7 @@ AVOID_METHODS = {  # name -> the Table III method whose profile fields it reads
     "ltldog_s_recompute": "ltldog_s_recompute", "ltldog_r_meanpool": "ltldog_r_meanpool",
     "ltldog_r_flatten": "ltldog_r_flatten"}
 PAPER_AVOID_METHODS = ("diffuser", "safediffuser", "ltldog_s", "ltldog_r")
+AVOID_COLUMNS = ("env", "method", "formulas", "controller", "formula", "trial", *metric_names())
 
 
 def avoid_formulas() -> list[Formula]:
@@ -95,7 +96,8 @@ def avoid_trials(profile: Profile, methods: Sequence[str] = PAPER_AVOID_METHODS,
                   "profile": maze_profile(profile, MAZE, AVOID_METHODS[method]), "n": n,
                   "group_size": group_size, "controllers": list(controllers), "seed": seed}
         path = artifacts() / "trials" / f"avoid-{MAZE}-{method}-{config_hash(config)}.csv"
-        if not path.exists():
+
+        def make(method=method) -> pd.DataFrame:
             plans = avoid_plans(profile, method, n, seed=seed, progress=progress, device=device)
             per_row = [parse(AVOID_FORMULA)] * n
             parts = []
@@ -105,7 +107,9 @@ def avoid_trials(profile: Profile, methods: Sequence[str] = PAPER_AVOID_METHODS,
                 parts.append(pd.DataFrame({"env": MAZE, "method": method, "formulas": "avoid",
                                            "controller": controller, "formula": AVOID_FORMULA,
                                            "trial": np.arange(n) // group_size, **metrics}))
-            with atomic_file(path) as tmp:
-                pd.concat(parts, ignore_index=True).to_csv(tmp, index=False)
-        frames.append(pd.read_csv(path))
+            return pd.concat(parts, ignore_index=True)
+
+        frames.append(cached_trials(path, make, n_rows=n * len(controllers), columns=AVOID_COLUMNS,
+                                    rebuild=f"rerun the notebook that asked for it (e.g. make table1 "
+                                            f"PROFILE={profile.name}); its trials are recomputed"))
     return pd.concat(frames, ignore_index=True)

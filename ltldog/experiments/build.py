@@ -9,7 +9,7 @@ process is building is waited for, then loaded, never built twice.
     python -m ltldog.experiments.build table3 [--profile laptop] [--workers 2]
     python -m ltldog.experiments.build planner:medium regressor:umaze:mean ...
 
-Jobs are KIND:MAZE[:POOL] with KIND planner, regressor or classifier (LTLDoG-R's value models
+Jobs are KIND:MAZE[:POOL] with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
 `value_pool`). A table's jobs are the planners and value models of every method its notebook
@@ -28,9 +28,10 @@ from typing import Sequence
 from tqdm.auto import tqdm
 
 from ..models.regressor import POOLS
+from .integrity import sound
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("planner", "regressor", "classifier", "avoid")
+KINDS = ("data", "planner", "regressor", "classifier", "avoid")
 TABLES = {
     "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}")],
     "table3-pooling": [f"regressor:{maze}:mean" for maze in MAZES],  # `make table3 POOLING_ABLATION=1`
@@ -43,7 +44,8 @@ def parse_job(spec: str) -> tuple[str, str, str | None]:
     """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
     kind, maze, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
-    if kind not in KINDS or maze not in MAZES or (pool is not None and (pool not in POOLS or kind == "planner")):
+    if kind not in KINDS or maze not in MAZES or (
+            pool is not None and (pool not in POOLS or kind in ("data", "planner"))):
         raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
                          f"and, for value models, POOL in {POOLS}")
     if kind == "avoid" and maze != "large":
@@ -62,11 +64,14 @@ def _value_model_args(profile: Profile, kind: str, maze: str, pool: str | None, 
 
 
 def artifact_path(profile: Profile, spec: str, seed: int = 0):
-    """The final checkpoint file job `spec` makes."""
+    """The final checkpoint file (a dataset: its folder) job `spec` makes."""
+    from .artifacts import dataset_folder
     from .planner import planner_folder
     from .regressor import regressor_folder
 
     kind, maze, pool = parse_job(spec)
+    if kind == "data":
+        return dataset_folder(profile, maze, seed)
     if kind == "planner":
         return planner_folder(profile, maze, seed)[0] / "model.pt"
     formulas, options = _value_model_args(profile, kind, maze, pool, seed)
@@ -76,24 +81,35 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
     kind, maze, _ = parse_job(spec)
+    if kind == "data":
+        return profile.steps_for(maze) / 100
     steps = profile.train_steps[maze] if kind == "planner" else profile.regressor_train_steps[maze]
     return steps * profile.knots(maze)
 
 
 def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False) -> float:
     """Build job `spec` through the cache; returns its seconds."""
+    from .artifacts import ensure_dataset
     from .planner import ensure_model
     from .regressor import ensure_regressor
 
     tic = time.perf_counter()
     profile = get_profile(profile_name)
     kind, maze, pool = parse_job(spec)
-    if kind == "planner":
+    if kind == "data":
+        ensure_dataset(profile, maze, seed, progress=progress)
+    elif kind == "planner":
         ensure_model(profile, maze, seed, progress=progress)
     else:
         formulas, options = _value_model_args(profile, kind, maze, pool, seed)
         ensure_regressor(profile, maze, formulas, seed, progress=progress, **options)
     return time.perf_counter() - tic
+
+
+def _built(profile: Profile, spec: str, seed: int) -> bool:
+    """Whether job `spec`'s artifact exists and matches its integrity record (a damaged one
+    counts as missing: its job moves it aside and builds it again)."""
+    return sound(artifact_path(profile, spec, seed), folder=parse_job(spec)[0] == "data")
 
 
 def _one_thread() -> None:
@@ -107,7 +123,7 @@ def build(profile_name: str, specs: Sequence[str], *, workers: int = 1, seed: in
     that many one-thread processes, longest first; 1 (or a single missing job) runs them
     here, one after another, at the default thread count."""
     profile = get_profile(profile_name)
-    missing = [s for s in dict.fromkeys(specs) if not artifact_path(profile, s, seed).exists()]
+    missing = [s for s in dict.fromkeys(specs) if not _built(profile, s, seed)]
     missing.sort(key=lambda s: -cost(profile, s))
     if workers <= 1 or len(missing) <= 1:  # one job: here, with every thread
         return {s: run_job(profile_name, s, seed, progress=True) for s in missing}

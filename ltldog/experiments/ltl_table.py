@@ -18,11 +18,11 @@ from ..envs import maze2d
 from ..ltl import formula_set, split
 from ..paths import artifacts
 from . import maze_planning as mp
-from .artifacts import atomic_file, config_hash, ensure_dataset
+from .artifacts import config_hash, ensure_dataset
 from .planner import ensure_model, model_config
 from .profiles import Profile
 from .regressor import ensure_regressor, learned_guides
-from .trials import group_rows, repeat_trials, trial_metrics
+from .trials import cached_trials, group_rows, metric_names, repeat_trials, trial_metrics
 
 # Each method: how it guides. The first three are the paper's; the rest are named variants.
 METHODS = {
@@ -37,6 +37,7 @@ METHODS = {
     "ltldog_r_flatten": {"guide": "regressor", "pool": "flatten"},  # the authors' value net: no pooling
 }
 PAPER_METHODS = ("diffuser", "ltldog_s", "ltldog_r")
+TRIAL_COLUMNS = ("env", "method", "formulas", "formula", "trial", *metric_names())
 
 
 def formula_sets(profile: Profile, maze: maze2d.Maze, seed: int = 0) -> dict[str, list]:
@@ -131,8 +132,9 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
             config = trial_config(profile, name, method, set_name, n_trials=n_trials, shard=shard,
                                   controller=controller, seed=seed)
             path = artifacts() / "trials" / f"{name}-{method}-{set_name}-{k}of{n_shards}-{config_hash(config)}.csv"
-            if not path.exists():
-                chosen = sets[set_name][k::n_shards]
+            chosen = sets[set_name][k::n_shards]
+
+            def make(method=method, set_name=set_name, chosen=chosen) -> pd.DataFrame:
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts = mp.random_starts(maze, len(per_row), seed=seed + 2 + 1000 * k)
                 guide, refiner = method_guides(method, profile, maze, name, normalizer, per_row, sets["train"],
@@ -142,12 +144,12 @@ def maze_trials(profile: Profile, name: str, methods: Sequence[str] = PAPER_METH
                                 desc=f"{name} {method} {set_name}", device=device)
                 metrics = trial_metrics(maze, plans, per_row, controller=controller, stride=profile.stride,
                                         progress=progress)
-                frame = pd.DataFrame({"env": name, "method": method, "formulas": set_name,
-                                      "formula": [str(f) for f in per_row], "trial": trial,
-                                      **metrics})
-                with atomic_file(path) as tmp:
-                    frame.to_csv(tmp, index=False)
-            frames.append(pd.read_csv(path))
+                return pd.DataFrame({"env": name, "method": method, "formulas": set_name,
+                                     "formula": [str(f) for f in per_row], "trial": trial, **metrics})
+
+            frames.append(cached_trials(path, make, n_rows=len(chosen) * n_trials, columns=TRIAL_COLUMNS,
+                                        rebuild=f"rerun the notebook that asked for it (e.g. make table3 "
+                                                f"PROFILE={profile.name}); its trials are recomputed"))
     return pd.concat(frames, ignore_index=True)
 
 

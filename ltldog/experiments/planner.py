@@ -10,9 +10,10 @@ from ..models.diffusion import GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from .artifacts import (
-    ArtifactMismatch, atomic_file, build_lock, config_hash, dataset_config, ensure_dataset, load_checkpoint)
+    ArtifactMismatch, build_command, build_lock, config_hash, dataset_config, ensure_dataset, load_checkpoint)
+from .integrity import usable, verified_file
 from .profiles import Profile
-from .train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
+from .train import TrainConfig, diffusion_loss, seeded, shorter_run, train, window_batches
 
 OBS_DIM, ACTION_DIM = 4, 2
 
@@ -56,10 +57,11 @@ def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool =
     """
     folder, config = planner_folder(profile, maze, seed)
     final = folder / "model.pt"
+    rebuild = build_command(profile, f"planner:{maze}")
     with build_lock(folder):
-        if not final.exists():
+        if not usable(final, rebuild):
             _train_model(profile, maze, seed, config, folder, progress)
-    return load_model(final, config)
+        return load_model(final, config, rebuild=rebuild)
 
 
 def _train_model(profile: Profile, maze: str, seed: int, config: dict, folder, progress: bool) -> None:
@@ -67,22 +69,23 @@ def _train_model(profile: Profile, maze: str, seed: int, config: dict, folder, p
     final = folder / "model.pt"
     stream = ensure_dataset(profile, maze, seed, progress=progress)
     dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
-    diffusion = build_diffusion(config)
     tc = train_config(profile, maze, seed)
+    diffusion = seeded(tc.seed, lambda: build_diffusion(config))
     meta = {"model": config}
     state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss, tc,
                   folder / "train.pt", meta=meta, progress=progress,
                   extend=shorter_run(folder.parent.glob(f"diffuser-{maze}-*"),
                                      {"train": vars(tc), **meta}, tc.steps))
-    with atomic_file(final) as tmp:
+    with verified_file(final) as tmp:
         torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
                     "normalizer": dataset.normalizer.state_dict(), "version": __version__,
                     "steps_per_second": state["steps_per_second"]}, tmp)
 
 
-def load_model(path, config: dict | None = None):
-    """Load `model.pt`; refuse it if `config` is given and differs from the stored one."""
-    state = load_checkpoint(path, config)
+def load_model(path, config: dict | None = None, *, rebuild: str | None = None):
+    """Load `model.pt`; refuse it if it is damaged (`DamagedArtifact`, naming the command
+    `rebuild`) or if `config` is given and differs from the stored one."""
+    state = load_checkpoint(path, config, rebuild=rebuild)
     diffusion = build_diffusion(state["config"])
     diffusion.load_state_dict(state["ema"])
     return diffusion.eval(), LimitsNormalizer.from_state_dict(state["normalizer"])

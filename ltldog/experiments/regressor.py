@@ -8,6 +8,7 @@ re-applied and regresses the target (MSE), or, as the Table VI ablation, classif
 """
 from __future__ import annotations
 
+import warnings
 from typing import Sequence
 
 import numpy as np
@@ -24,9 +25,10 @@ from ..models.diffusion import apply_conditioning, q_sample
 from ..models.helpers import cosine_beta_schedule
 from ..models.regressor import ValueNet
 from ..paths import artifacts
-from .artifacts import atomic_file, build_lock, config_hash, ensure_dataset, load_checkpoint
+from .artifacts import build_command, build_lock, config_hash, ensure_dataset, load_checkpoint
+from .integrity import DamagedArtifact, quarantine, usable, verified_file
 from .profiles import Profile
-from .train import TrainConfig, shorter_run, train
+from .train import TrainConfig, seeded, shorter_run, train
 
 
 TRAIN_PART = (0.0, 0.9)  # the value model trains on windows of the first 90% of the stream
@@ -118,11 +120,20 @@ def regressor_folder(profile: Profile, maze: str, formulas: Sequence[Formula], s
     return artifacts() / "regressors" / f"{kind}-{maze}-{config_hash(config)}", config
 
 
+def value_model_job(profile: Profile, maze: str, kind: str = "regressor", regions: str = "ltl",
+                    pool: str | None = None) -> str:
+    """The `ltldog.experiments.build` job (KIND:MAZE[:POOL]) that trains this value model."""
+    head = "avoid" if regions == "avoid" else kind
+    return f"{head}:{maze}" + (f":{pool}" if pool and pool != profile.value_pool else "")
+
+
 def saved_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
                     kind: str = "regressor", regions: str = "ltl", pool: str | None = None) -> dict:
-    """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...)."""
+    """The stored `model.pt` dict of a trained value model (losses, steps_per_second, ...);
+    a damaged one is refused (`DamagedArtifact`, with the command that rebuilds it)."""
     folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
-    return load_checkpoint(folder / "model.pt", config)
+    rebuild = build_command(profile, value_model_job(profile, maze, kind, regions, pool))
+    return load_checkpoint(folder / "model.pt", config, rebuild=rebuild)
 
 
 def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], seed: int = 0, *,
@@ -134,20 +145,23 @@ def ensure_regressor(profile: Profile, maze: str, formulas: Sequence[Formula], s
     pool = pool or profile.value_pool
     folder, config = regressor_folder(profile, maze, formulas, seed, kind=kind, regions=regions, pool=pool)
     final = folder / "model.pt"
-    net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(list(task_maze(maze, regions).regions))),
-                   dim=profile.dim, dim_mults=profile.dim_mults, pool=pool,
-                   horizon=profile.knots(maze))
-    model = ValueModel(net, n_timesteps=profile.n_diffusion_steps, kind=kind)
+    n_features = len(vocabulary(list(task_maze(maze, regions).regions)))
+    model = seeded(seed, lambda: ValueModel(
+        ValueNet(transition_dim=6, n_formula_features=n_features, dim=profile.dim,
+                 dim_mults=profile.dim_mults, pool=pool, horizon=profile.knots(maze)),
+        n_timesteps=profile.n_diffusion_steps, kind=kind))
+    rebuild = build_command(profile, value_model_job(profile, maze, kind, regions, pool))
     with build_lock(folder):
-        if not final.exists():
-            _train_value_model(model, profile, maze, formulas, seed, config, folder, kind, progress, regions)
-    model.load_state_dict(load_checkpoint(final, config)["ema"])
+        if not usable(final, rebuild):
+            _train_value_model(model, profile, maze, formulas, seed, config, folder, kind, progress, regions,
+                               rebuild)
+        model.load_state_dict(load_checkpoint(final, config, rebuild=rebuild)["ema"])
     return model.eval()
 
 
 def _train_value_model(model: ValueModel, profile: Profile, maze: str, formulas: Sequence[Formula],
                        seed: int, config: dict, folder, kind: str, progress: bool,
-                       regions: str = "ltl") -> None:
+                       regions: str = "ltl", rebuild: str | None = None) -> None:
     """Targets (cached, shared by both kinds) and training of `model` into `folder`."""
     final = folder / "model.pt"
     world = task_maze(maze, regions)
@@ -157,13 +171,13 @@ def _train_value_model(model: ValueModel, profile: Profile, maze: str, formulas:
     shared = {k: config[k] for k in ("regions", "maze", "knots", "stride", "windows", "formulas", "targets",
                                       "seed", "data_steps", "data_noise") if k in config}
     targets_path = artifacts() / "value_targets" / f"{maze}-{config_hash(shared)}.npy"  # both kinds
-    if targets_path.exists():
-        targets = np.load(targets_path)
-    else:
-        targets = compute_targets(windows, world, formulas, index, progress=progress)
-        with atomic_file(targets_path) as tmp:
-            with open(tmp, "wb") as fh:
-                np.save(fh, targets)
+    with build_lock(targets_path):  # shared by the regressor and the classifier
+        targets = _cached_targets(targets_path, (len(index), len(formulas)), rebuild)
+        if targets is None:
+            targets = compute_targets(windows, world, formulas, index, progress=progress)
+            with verified_file(targets_path) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.save(fh, targets)
     graph = batch_graphs(list(formulas), list(world.regions))
 
     def draw(rng: np.random.Generator, size: int):
@@ -178,9 +192,23 @@ def _train_value_model(model: ValueModel, profile: Profile, maze: str, formulas:
                   meta=meta, progress=progress,
                   extend=shorter_run(folder.parent.glob(f"{kind}-{maze}-*"),
                                      {"train": vars(tc), **meta}, tc.steps))
-    with atomic_file(final) as tmp:
+    with verified_file(final) as tmp:
         torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
                     "steps_per_second": state["steps_per_second"], "version": __version__}, tmp)
+
+
+def _cached_targets(path, shape: tuple[int, int], rebuild: str | None) -> np.ndarray | None:
+    """The value targets at `path` if they are sound and of `shape`, else None (a damaged or
+    misshapen file is moved aside)."""
+    if not usable(path, rebuild):
+        return None
+    targets = np.load(path)
+    if targets.shape == shape:
+        return targets
+    moved = quarantine(path)
+    warnings.warn(str(DamagedArtifact(path, f"shape {targets.shape}, expected {shape}; moved to {moved}",
+                                      rebuild)), stacklevel=2)
+    return None
 
 
 @torch.no_grad()

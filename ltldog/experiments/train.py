@@ -18,9 +18,10 @@ import copy
 import json
 import os
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -29,7 +30,10 @@ from tqdm.auto import tqdm
 from .. import __version__
 from ..data.windows import endpoint_conditions
 from ..models.diffusion import GaussianDiffusion
-from .artifacts import ArtifactMismatch, atomic_file, config_diff
+from .artifacts import ArtifactMismatch, config_diff, try_lock
+from .integrity import usable, verified_file
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,14 @@ class TrainConfig:
     checkpoint_every: int = 500
     bf16: bool = False
     seed: int = 0
+
+
+def seeded(seed: int, build: Callable[[], T]) -> T:
+    """`build()` with torch's global generator seeded to `seed` (and restored afterwards), so a
+    network's initial weights are a function of its config's seed and of nothing run before."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return build()
 
 
 def lr_at(step: int, config: TrainConfig) -> float:
@@ -90,9 +102,10 @@ def shorter_run(folders: Iterable[Path], meta: dict, steps: int) -> Path | None:
     best, best_step = None, -1
     for folder in folders:
         path = Path(folder) / "train.pt"
-        if not path.exists():
-            continue
-        state = torch.load(path, weights_only=True, map_location="cpu")
+        with try_lock(Path(folder)) as free:  # a run in progress (this one too) is skipped
+            if not free or not usable(path, then="its run will start again"):
+                continue
+            state = torch.load(path, weights_only=True, map_location="cpu")
         ok = _without_steps(state["meta"]) == _without_steps(meta)
         if ok and best_step < state["step"] <= steps:
             best, best_step = path, state["step"]
@@ -128,7 +141,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
     gen = torch.Generator().manual_seed(config.seed)
     torch.manual_seed(config.seed)
     step, losses = 0, []
-    source = checkpoint if checkpoint.exists() else extend
+    source = checkpoint if usable(checkpoint) else extend  # a damaged one is moved aside
     if source is not None:
         state = torch.load(source, weights_only=True)
         if source == checkpoint:
@@ -174,7 +187,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
             warm = (time.perf_counter(), step)
         bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}")
         if step % config.checkpoint_every == 0 or step == config.steps:
-            with atomic_file(checkpoint) as tmp:
+            with verified_file(checkpoint) as tmp:
                 torch.save(state_dict(), tmp)
     bar.close()
     state = state_dict()

@@ -6,13 +6,29 @@ table cell is the mean +- std over groups.
 """
 from __future__ import annotations
 
-from typing import Sequence
+import warnings
+from pathlib import Path
+from typing import Callable, Sequence
 
 import numpy as np
+import pandas as pd
 
 from ..envs.maze2d import Maze
 from ..ltl import Formula
 from . import maze_planning as mp
+from .artifacts import build_lock
+from .integrity import DamagedArtifact, quarantine, usable, verified_file
+
+PLAN_METRICS = ("wall_cross", "goal_reached")
+FORMULA_METRICS = ("planning_sat", "planning_sat_dtl")
+ROLLOUT_METRICS = ("reward", "rollout_sat", "rollout_sat_dtl")
+
+
+def metric_names(*, formulas: bool = True, controller: bool = True) -> tuple[str, ...]:
+    """The metric columns `trial_metrics` returns with or without formulas and a controller."""
+    return (PLAN_METRICS + (FORMULA_METRICS if formulas else ())
+            + ((ROLLOUT_METRICS if formulas else ROLLOUT_METRICS[:1]) if controller else ()))
+
 
 def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | None, *,
                   controller: str | None = "C1", stride: int = 1,
@@ -50,3 +66,37 @@ def group_rows(metrics: dict[str, np.ndarray], group: np.ndarray, **labels) -> l
 def repeat_trials(formulas: Sequence[Formula], n_trials: int) -> tuple[list[Formula], np.ndarray]:
     """Each formula `n_trials` times (formula-major) and the group (trial number) of each row."""
     return [f for f in formulas for _ in range(n_trials)], np.tile(np.arange(n_trials), len(formulas))
+
+
+def cached_trials(path: Path, make: Callable[[], pd.DataFrame], *, n_rows: int, columns: Sequence[str],
+                  rebuild: str) -> pd.DataFrame:
+    """The trial rows cached at `path`, or `make()`'s, written there with an integrity record.
+
+    A cached file is used only if it matches its record and holds `n_rows` rows with exactly
+    `columns`; otherwise it is reported, moved aside and made again. `rebuild` says in the
+    report what recomputes it. The lock makes a second process wait, then read.
+    """
+    with build_lock(path):
+        if usable(path, rebuild):
+            problem = _shape_problem(pd.read_csv(path), n_rows, columns)
+            if problem is None:
+                return pd.read_csv(path)
+            moved = quarantine(path)
+            warnings.warn(f"{DamagedArtifact(path, problem, rebuild)}; moved to {moved}, rebuilding it", stacklevel=2)
+        frame = make()
+        problem = _shape_problem(frame, n_rows, columns)
+        if problem is not None:
+            raise RuntimeError(f"trials for {path.name} came out wrong: {problem}")
+        with verified_file(path) as tmp:
+            frame.to_csv(tmp, index=False)
+        return pd.read_csv(path)
+
+
+def _shape_problem(frame: pd.DataFrame, n_rows: int, columns: Sequence[str]) -> str | None:
+    if list(frame.columns) != list(columns):
+        return f"columns {list(frame.columns)}, expected {list(columns)}"
+    if len(frame) != n_rows:
+        return f"{len(frame)} rows, expected {n_rows}"
+    if frame.isna().any().any():
+        return f"missing values in {list(frame.columns[frame.isna().any()])}"
+    return None

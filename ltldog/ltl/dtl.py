@@ -186,15 +186,22 @@ def evaluate(
     values: real tensor (B, T, P) or (T, P); column p is proposition `props[p]`.
     temperature: tau of the soft min/max (0 = exact hard robustness).
     semantics: "ltlf" (correct suffix semantics) or "dtl" (the authors' evaluator).
-    Returns a tensor (B,) (or () for a (T, P) input), positive iff satisfied in the hard limit.
+    Returns a tensor (B,) (or () for a (T, P) input), positive iff satisfied in the hard limit;
+    half-precision values are evaluated (and returned) in float32, an empty batch gives (0,).
     """
     if semantics not in SEMANTICS:
         raise ValueError(f"unknown semantics {semantics!r}; choose one of {SEMANTICS}")
     if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)) or temperature < 0:
         raise ValueError(f"temperature must be a finite number >= 0, got {temperature!r}")
     values = _as_value_tensor(values, props)
+    if values.dtype in (torch.float16, torch.bfloat16):  # their range overflows at BIG / tau
+        values = values.float()
     single = values.ndim == 2
     batch = values[None] if single else values
+    if batch.shape[0] == 0:
+        if not isinstance(formula, Formula) and len(formula) != 0:
+            raise ValueError(f"got {len(formula)} formulas for a batch of 0 traces")
+        return batch.new_zeros(0)
     hard = temperature == 0
     scale = 1.0 if hard else 1.0 / temperature
     ops = _MinMax(hard)

@@ -37,6 +37,7 @@ _TOKEN = re.compile(
 )
 _LEVELS = ({"->", "<->"}, {"|"}, {"&"}, {"U", "W", "R"})
 _RIGHT_ASSOC = {"->", "<->", "U", "W", "R"}
+MAX_DEPTH = 64  # deeper nesting is refused, so nothing downstream can exceed Python's recursion limit
 _EXPECTED_OPERAND = "a proposition, 'true', 'false', '(' or a unary operator (! ~ X F G)"
 
 
@@ -63,6 +64,7 @@ class _Parser:
         self.text = text
         self.tokens = _tokenize(text)
         self.pos = 0
+        self.nesting = 0  # open parentheses, unary operators and right operands of U W R -> <->
 
     def peek(self) -> _Token:
         return self.tokens[self.pos]
@@ -80,15 +82,29 @@ class _Parser:
         f = self.binary(0)
         if self.peek().kind != "end":
             raise self.fail(self.peek(), "a binary operator or end of input")
+        if _height(f) > MAX_DEPTH:  # e.g. a long chain `a & b & c & ...`
+            raise FormulaSyntaxError(self.text, 1, f"formula nested deeper than {MAX_DEPTH} levels")
         return f
+
+    def nested(self, token: _Token, parse):
+        """`parse()` one level deeper; refused beyond MAX_DEPTH levels."""
+        self.nesting += 1
+        if self.nesting > MAX_DEPTH:
+            raise FormulaSyntaxError(self.text, token.column, f"formula nested deeper than {MAX_DEPTH} levels")
+        try:
+            return parse()
+        finally:
+            self.nesting -= 1
 
     def binary(self, level: int) -> Formula:
         if level == len(_LEVELS):
             return self.unary()
         left = self.binary(level + 1)
         while self.peek().kind == "binary" and self.peek().text in _LEVELS[level]:
-            op = self.take().text
-            right = self.binary(level) if op in _RIGHT_ASSOC else self.binary(level + 1)
+            token = self.take()
+            op = token.text
+            right = (self.nested(token, lambda: self.binary(level)) if op in _RIGHT_ASSOC
+                     else self.binary(level + 1))
             left = BINARY_BY_SYMBOL[op](left, right)
             if op in _RIGHT_ASSOC:
                 break
@@ -98,13 +114,13 @@ class _Parser:
         token = self.take()
         if token.kind == "unary":
             symbol = "!" if token.text == "~" else token.text
-            return UNARY_BY_SYMBOL[symbol](self.unary())
+            return UNARY_BY_SYMBOL[symbol](self.nested(token, self.unary))
         if token.kind == "prop":
             return Prop(token.text)
         if token.kind == "const":
             return Const(token.text.lower() == "true")
         if token.kind == "(":
-            inner = self.binary(0)
+            inner = self.nested(token, lambda: self.binary(0))
             close = self.take()
             if close.kind != ")":
                 raise self.fail(close, f"')' to close the '(' at column {token.column}")
@@ -112,8 +128,19 @@ class _Parser:
         raise self.fail(token, _EXPECTED_OPERAND)
 
 
+def _height(f: Formula) -> int:
+    """Height of the tree (0 for a leaf), without recursion."""
+    stack, height = [(f, 0)], 0
+    while stack:
+        g, d = stack.pop()
+        height = max(height, d)
+        stack.extend((c, d + 1) for c in g.children)
+    return height
+
+
 def parse(text: str) -> Formula:
-    """Parse infix LTLf text into a `Formula`; raises `FormulaSyntaxError` naming the column."""
+    """Parse infix LTLf text into a `Formula`; raises `FormulaSyntaxError` naming the column
+    (also for nesting deeper than `MAX_DEPTH` levels)."""
     if not isinstance(text, str):
         raise TypeError(f"parse expects a string, got {type(text).__name__}")
     if not text.strip():

@@ -13,7 +13,8 @@ PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 
 help:
 	@echo "make test    set up .venv (first time) and run the test suite"
-	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); SHARDS=n -jn: n processes; POOLING_ABLATION=1: + mean-pooled LTLDoG-R"
+	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); laptop profile: hours cold on 2 cores (README),"
+	@echo "             PROFILE=smoke: a 2-minute pipeline check; SHARDS=n -jn: n processes; POOLING_ABLATION=1: + mean-pooled LTLDoG-R"
 	@echo "make bench   time the LTLf evaluator and checker (benchmarks/bench_ltl.py)"
 	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
@@ -69,9 +70,13 @@ build/%.ipynb: notebooks/%.py $(STAMP)
 	@mkdir -p build
 	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel python3 -o $@ $<
 
+# At the smoke profile torch runs one thread: its tiny tensors gain nothing from a second one,
+# which only waits when another process holds a core (benchmarks/README.md).
+SMOKE_THREADS := $(if $(filter smoke,$(PROFILE)),OMP_NUM_THREADS=1)
+
 results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	@mkdir -p results/notebooks
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
+	$(SMOKE_THREADS) MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
 	mv $@.part.ipynb $@
 
 # The planners and value models a table needs, trained before its notebook runs in WORKERS
@@ -96,7 +101,7 @@ SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$((
 
 results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3
 	@mkdir -p results/notebooks/shards
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
+	$(SMOKE_THREADS) MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
 	mv $@.part.ipynb $@
 
 results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS) | artifacts-table3

@@ -49,3 +49,24 @@ def test_a_methods_trial_key_follows_only_the_pooling_it_uses():
     assert key(laptop, "ltldog_r_meanpool") == key(flat, "ltldog_r_meanpool")
     assert key(laptop, "ltldog_r") != key(flat, "ltldog_r")
     assert key(laptop, "classifier") != key(flat, "classifier")
+
+
+def test_a_damaged_artifact_counts_as_missing(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    assert build.build("smoke", ["planner:umaze"]) and not build.build("smoke", ["planner:umaze"])
+    path = build.artifact_path(smoke, "planner:umaze")
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.warns(UserWarning, match="damaged artifact .*model.pt.*moved to"):
+        assert list(build.build("smoke", ["planner:umaze"])) == ["planner:umaze"]
+
+
+def test_make_lab_allows_root_only_for_root():
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    out = subprocess.run(["make", "-n", "-C", str(repo), "lab", "STAMP=/dev/null", "LAB_OVERRIDES=/dev/null"],
+                         capture_output=True, text=True, check=True).stdout
+    (line,) = [l for l in out.splitlines() if "jupyter lab" in l]
+    assert ("--allow-root" in line) == (os.getuid() == 0)

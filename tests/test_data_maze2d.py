@@ -55,3 +55,18 @@ def test_minari_round_trip(umaze_stream, tmp_path, monkeypatch):
 def test_bad_sizes():
     with pytest.raises(ValueError, match="n_steps"):
         generate(maze2d.make("umaze"), 0, seed=0)
+
+
+def test_save_minari_writes_under_the_artifact_folder_unless_told_otherwise(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "artifacts"))
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("MINARI_DATASETS_PATH", raising=False)
+    maze = maze2d.make("umaze")
+    stream = generate(maze, 300, seed=0, progress=False)
+    save_minari(stream, maze, "ltldog/readme-example-v0")
+    assert (tmp_path / "artifacts" / "minari" / "ltldog" / "readme-example-v0").is_dir()
+    assert not (tmp_path / "home").exists()
+    np.testing.assert_allclose(load_stream("ltldog/readme-example-v0").observations, stream.observations)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "elsewhere"))
+    save_minari(stream, maze, "ltldog/readme-example-v0")
+    assert (tmp_path / "elsewhere" / "ltldog" / "readme-example-v0").is_dir()

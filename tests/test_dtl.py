@@ -235,3 +235,22 @@ def test_bad_input_errors():
         evaluate(f, v, ["q"])
     with pytest.raises(ValueError, match="1 proposition columns but 2"):
         evaluate(f, v, ["p0", "p1"])
+
+
+def test_an_empty_batch_gives_an_empty_result():
+    f = parse("a U b")
+    assert evaluate(f, torch.zeros(0, 5, 2), ["a", "b"]).shape == (0,)
+    assert evaluate([], torch.zeros(0, 5, 2), ["a", "b"]).shape == (0,)
+    with pytest.raises(ValueError, match="1 formulas for a batch of 0"):
+        evaluate([f], torch.zeros(0, 5, 2), ["a", "b"])
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16])
+def test_half_precision_values_are_evaluated_in_float32(dtype):
+    f = parse("F a & G !b")
+    values = torch.randn(4, 6, 2, generator=torch.Generator().manual_seed(0)).to(dtype).requires_grad_()
+    out = evaluate(f, values, ["a", "b"])
+    assert out.dtype == torch.float32 and torch.isfinite(out).all()
+    torch.testing.assert_close(out, evaluate(f, values.detach().float(), ["a", "b"]))
+    out.sum().backward()
+    assert values.grad.dtype == dtype and torch.isfinite(values.grad.float()).all()

@@ -1,6 +1,7 @@
 """Fault injection: every artifact kind truncated, zeroed or deleted, a writer killed, two
 builders at once. Each case ends in a clear error or in a rebuild equal to the original."""
 import dataclasses
+import json
 import os
 import signal
 import subprocess
@@ -14,7 +15,7 @@ import pytest
 import torch
 
 from ltldog.experiments import artifacts
-from ltldog.experiments.integrity import DamagedArtifact, DamagedArtifactWarning, record_path, verify
+from ltldog.experiments.integrity import DamagedArtifact, DamagedArtifactWarning, digest, record_path, verify
 from ltldog.experiments.ltl_table import formula_sets, maze_trials
 from ltldog.experiments.planner import ensure_model, load_model, planner_folder
 from ltldog.experiments.profiles import get_profile
@@ -77,11 +78,17 @@ def test_a_damaged_dataset_is_rebuilt_equal(store, fault):
     np.testing.assert_array_equal(artifacts.ensure_dataset(TINY, "umaze", progress=False).actions, first.actions)
 
 
-@pytest.mark.parametrize("fault", FAULTS)
-def test_a_damaged_planner_is_refused_when_read_and_rebuilt_when_ensured(store, fault):
+@pytest.fixture
+def planner(store):
+    """(folder, config, EMA weights) of the tiny planner, built."""
     ensure_model(TINY, "umaze", progress=False)
     folder, config = planner_folder(TINY, "umaze")
-    original = torch.load(folder / "model.pt", weights_only=True)["ema"]
+    return folder, config, torch.load(folder / "model.pt", weights_only=True)["ema"]
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_a_damaged_planner_is_refused_when_read_and_rebuilt_when_ensured(planner, fault):
+    folder, config, original = planner
     damage(folder / "model.pt", fault)
     with pytest.raises(DamagedArtifact, match=r"model\.pt.*rebuild it with: python -m ltldog.experiments.build "
                                               r"planner:umaze --profile smoke"):
@@ -92,10 +99,8 @@ def test_a_damaged_planner_is_refused_when_read_and_rebuilt_when_ensured(store, 
 
 
 @pytest.mark.parametrize("fault", FAULTS)
-def test_a_damaged_training_checkpoint_restarts_the_run_and_blocks_no_other_config(store, fault):
-    ensure_model(TINY, "umaze", progress=False)
-    folder, _ = planner_folder(TINY, "umaze")
-    original = torch.load(folder / "model.pt", weights_only=True)["ema"]
+def test_a_damaged_training_checkpoint_restarts_the_run_and_blocks_no_other_config(planner, fault):
+    folder, _, original = planner
     damage(folder / "train.pt", fault)
     (folder / "model.pt").unlink()
     longer = dataclasses.replace(TINY, train_steps={**TINY.train_steps, "umaze": 30})
@@ -135,17 +140,15 @@ def test_damaged_trials_are_recomputed_equal(store, fault):
     if fault == "rows":  # cut short, its record rewritten to match: the row count catches it
         lines = path.read_text().splitlines(keepends=True)
         path.write_text("".join(lines[:-2]))
-        from ltldog.experiments.integrity import digest
-        record_path(path).write_text(__import__("json").dumps(digest(path)))
+        record_path(path).write_text(json.dumps(digest(path)))
     else:
         damage(path, fault)
     again = rebuilt(fault, _trials)
     pd.testing.assert_frame_equal(again, first)
 
 
-def test_an_artifact_without_its_record_is_not_trusted(store):
-    ensure_model(TINY, "umaze", progress=False)
-    folder, config = planner_folder(TINY, "umaze")
+def test_an_artifact_without_its_record_is_not_trusted(planner):
+    folder, _, _ = planner
     record_path(folder / "model.pt").unlink()  # a write killed between record and rename, or an old file
     with pytest.raises(DamagedArtifact, match="no integrity record"):
         verify(folder / "model.pt")

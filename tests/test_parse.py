@@ -4,6 +4,7 @@ from hypothesis import strategies as st
 
 from conftest import AUTHORS_FORMULAS, BINARY, UNARY
 from ltldog.ltl import FormulaSyntaxError, from_tuple, parse, to_tuple
+from ltldog.ltl.parse import MAX_DEPTH
 from ltldog.ltl import syntax as S
 
 a, b, c, d = (S.Prop(n) for n in "abcd")
@@ -129,3 +130,25 @@ def test_reads_every_authors_formula():
     assert {str(f.skeleton) for f in parsed} == {
         str(parse("!a U b").skeleton), str(parse("!a U (b & !c U d)").skeleton)
     }
+
+
+@pytest.mark.parametrize("text", ["X(" * 300 + "a" + ")" * 300, "!" * 300 + "a", "a U " * 300 + "b",
+                                  " & ".join(["a"] * 300)])
+def test_deep_nesting_is_a_syntax_error_not_a_recursion_error(text):
+    with pytest.raises(FormulaSyntaxError, match=f"nested deeper than {MAX_DEPTH}"):
+        parse(text)
+
+
+def test_the_deepest_accepted_formula_works_everywhere_downstream():
+    import numpy as np
+    import torch
+
+    from ltldog.ltl import check, evaluate, to_graph
+
+    for text in ["(" * MAX_DEPTH + "a" + ")" * MAX_DEPTH, "X " * MAX_DEPTH + "a", "a U " * MAX_DEPTH + "b",
+                 " & ".join(["a"] * (MAX_DEPTH + 1))]:
+        f = parse(text)
+        assert parse(str(f)) == f and hash(f) == hash(parse(text))
+        assert evaluate(f, torch.zeros(2, 3, 2), ["a", "b"]).shape == (2,)
+        assert check(f, np.zeros((2, 3, 2), bool), ["a", "b"]).shape == (2,)
+        assert to_graph(f, ["a", "b"]).num_formulas == 1

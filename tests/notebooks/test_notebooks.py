@@ -34,6 +34,7 @@ def test_there_are_notebooks():
 def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "artifacts"))
     monkeypatch.setenv("MPLBACKEND", "agg")
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # tiny smoke nets: a second thread only adds waiting
     notebook = jupytext.read(source)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                        "language": "python"}
@@ -54,3 +55,25 @@ def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch):
 
 def test_every_notebook_has_its_outputs_listed():
     assert sorted(OUTPUTS) == sorted(p.stem for p in SOURCES)
+
+
+def test_a_mistyped_parameter_stops_the_notebook_before_any_work(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "artifacts"))
+    notebook = jupytext.read(NOTEBOOKS / "table3_maze2d_ltl.py")
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    path = tmp_path / "table3.ipynb"
+    nbformat.write(notebook, path)
+    with pytest.raises(papermill.PapermillExecutionError, match="unknown notebook parameter 'profil'.*did you mean 'profile'"):
+        papermill.execute_notebook(str(path), str(tmp_path / "out.ipynb"), parameters={"profil": "smoke"},
+                                   cwd=str(NOTEBOOKS), progress_bar=False)
+    assert not (tmp_path / "artifacts").exists()  # stopped before building anything
+    with pytest.raises(papermill.PapermillExecutionError, match="unknown profile 'smok'"):
+        papermill.execute_notebook(str(path), str(tmp_path / "out.ipynb"), parameters={"profile": "smok"},
+                                   cwd=str(NOTEBOOKS), progress_bar=False)
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=lambda p: p.stem)
+def test_every_notebook_checks_its_parameters_first(source):
+    cells = jupytext.read(source).cells
+    index = next(k for k, c in enumerate(cells) if "parameters" in c.metadata.get("tags", []))
+    assert "check_parameters(globals())" in cells[index + 1].source

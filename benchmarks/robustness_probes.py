@@ -124,8 +124,9 @@ PROBES: dict[str, str] = {
         import torch
         from ltldog.ltl import evaluate, parse
         v = torch.randn(3, 5, 2, generator=torch.Generator().manual_seed(0))
-        h = evaluate(parse("F a & G !b"), v.half(), ["a", "b"])
-        print(h.dtype, "equal to float32:", bool(torch.allclose(h.float(), evaluate(parse("F a & G !b"), v.half().float(), ["a", "b"]))))
+        f = parse("!a U (b & X a)")
+        h = evaluate(f, v.half(), ["a", "b"])
+        print(h.dtype, "equal to float32:", bool(torch.allclose(h.float(), evaluate(f, v.half().float(), ["a", "b"]))))
     """,
     "parse / str / evaluate of a formula nested 300 levels": """
         import torch

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ltldog.experiments import artifacts
-from ltldog.experiments.integrity import record_folder
+from ltldog.integrity import DamagedArtifact, record_folder, record_path, verified_file, verify
 from ltldog.experiments.profiles import PROFILES, get_profile
 
 
@@ -46,16 +46,20 @@ def test_a_mismatched_artifact_is_refused(store):
         artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
 
 
-def test_atomic_file_leaves_nothing_on_failure(tmp_path):
+def test_verified_file_leaves_nothing_on_failure_and_a_record_on_success(tmp_path):
     target = tmp_path / "x.bin"
     with pytest.raises(RuntimeError):
-        with artifacts.atomic_file(target) as tmp:
+        with verified_file(target) as tmp:
             tmp.write_bytes(b"half")
             raise RuntimeError("interrupted")
     assert list(tmp_path.iterdir()) == []
-    with artifacts.atomic_file(target) as tmp:
+    with verified_file(target) as tmp:
         tmp.write_bytes(b"whole")
-    assert target.read_bytes() == b"whole" and list(tmp_path.iterdir()) == [target]
+    assert target.read_bytes() == b"whole" and sorted(tmp_path.iterdir()) == [target, record_path(target)]
+    verify(target)
+    target.write_bytes(b"whale")  # same size, other bytes
+    with pytest.raises(DamagedArtifact, match="SHA-256 differs"):
+        verify(target)
 
 
 def _build_once(target: str, log: str) -> None:

@@ -247,7 +247,7 @@ def test_an_empty_batch_gives_an_empty_result():
 
 @pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16])
 def test_half_precision_values_are_evaluated_in_float32(dtype):
-    f = parse("F a & G !b")
+    f = parse("!a U (b & X a)")  # U and X reach BIG / temperature, beyond float16's range
     values = torch.randn(4, 6, 2, generator=torch.Generator().manual_seed(0)).to(dtype).requires_grad_()
     out = evaluate(f, values, ["a", "b"])
     assert out.dtype == torch.float32 and torch.isfinite(out).all()

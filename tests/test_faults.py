@@ -15,7 +15,7 @@ import pytest
 import torch
 
 from ltldog.experiments import artifacts
-from ltldog.experiments.integrity import DamagedArtifact, DamagedArtifactWarning, digest, record_path, verify
+from ltldog.integrity import DamagedArtifact, DamagedArtifactWarning, digest, record_path, verify
 from ltldog.experiments.ltl_table import formula_sets, maze_trials
 from ltldog.experiments.planner import ensure_model, load_model, planner_folder
 from ltldog.experiments.profiles import get_profile

@@ -6,7 +6,7 @@ from ltldog.data.maze2d import generate
 from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments.artifacts import ArtifactMismatch
-from ltldog.experiments.integrity import verified_file
+from ltldog.integrity import verified_file
 from ltldog.experiments.planner import ensure_model, load_model
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.train import TrainConfig, diffusion_loss, shorter_run, train, window_batches

@@ -18,6 +18,7 @@ import numpy as np
 
 from ltldog.data.pusht_expert import Expert, ExpertConfig
 from ltldog.envs import pusht
+from ltldog.integrity import usable, verified_file
 from ltldog.paths import artifacts
 
 DEFAULT_DEMOS = Path(__file__).with_name("assets") / "pusht_expert.zarr.zip"
@@ -113,15 +114,16 @@ def episodes(demos: dict[str, np.ndarray]) -> list[dict[str, np.ndarray]]:
 # --- generation: seeded, parallel over processes, resumable ---------------------------------
 
 def _cached(folder: Path, name: str, make) -> dict:
-    """Episode `name` from `folder` (npz), made by `make()` and stored atomically if missing."""
+    """Episode `name` from `folder` (npz), made by `make()` and stored with an integrity
+    record if missing or damaged (`ltldog.integrity`)."""
     path = folder / f"{name}.npz"
-    if path.exists():
+    if usable(path, then="making it again"):
         with np.load(path, allow_pickle=False) as z:
             return {k: (z[k].item() if z[k].ndim == 0 else z[k]) for k in z.files}
     episode = make()
-    tmp = path.with_suffix(".part.npz")
-    np.savez(tmp, **{k: np.asarray(v) for k, v in episode.items() if k != "symmetry"})
-    os.replace(tmp, path)
+    with verified_file(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **{k: np.asarray(v) for k, v in episode.items() if k != "symmetry"})
     return episode
 
 

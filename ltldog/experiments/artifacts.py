@@ -2,8 +2,8 @@
 
 An artifact lives under `ltldog.paths.artifacts()` at a path that carries a short hash of
 its config, and stores the config itself; `ensure_*` returns a cached artifact or builds
-it (with a progress bar), writing atomically (a temporary sibling, then a rename), so an
-interrupted build leaves nothing half-written. A stored config that differs from the one
+it (with a progress bar), writing atomically with an integrity record (`ltldog.integrity`),
+so an interrupted build leaves nothing half-written and a damaged file is found and rebuilt. A stored config that differs from the one
 asked for is refused with the keys that differ.
 """
 from __future__ import annotations
@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from .. import __version__
+from ..integrity import record_folder, usable, verify
 from ..paths import artifacts
-from .integrity import record_folder, usable, verify
 from .profiles import Profile
 
 MINARI_NAMESPACE = "ltldog"
@@ -67,18 +67,6 @@ def load_checkpoint(path: Path, config: dict | None = None, *, rebuild: str | No
         canonical = lambda c: json.loads(json.dumps(c))  # noqa: E731
         check_config(canonical(state["config"]), canonical(config), path)
     return state
-
-
-@contextlib.contextmanager
-def atomic_file(final: Path) -> Iterator[Path]:
-    """Yield a temporary sibling of file `final`; on success rename it onto `final`."""
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(f".{final.name}.tmp-{uuid.uuid4().hex[:8]}")
-    try:
-        yield tmp
-        os.replace(tmp, final)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _lock_file(target: Path) -> Path:

@@ -27,8 +27,8 @@ from typing import Sequence
 
 from tqdm.auto import tqdm
 
+from ..integrity import sound
 from ..models.regressor import POOLS
-from .integrity import sound
 from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("data", "planner", "regressor", "classifier", "avoid")

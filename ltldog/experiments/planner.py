@@ -6,12 +6,12 @@ import torch
 from .. import __version__
 from ..data.windows import LimitsNormalizer, WindowDataset
 from ..envs import maze2d
+from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from .artifacts import (
     ArtifactMismatch, build_command, build_lock, config_hash, dataset_config, ensure_dataset, load_checkpoint)
-from .integrity import usable, verified_file
 from .profiles import Profile
 from .train import TrainConfig, diffusion_loss, seeded, shorter_run, train, window_batches
 

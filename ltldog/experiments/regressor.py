@@ -20,13 +20,13 @@ from tqdm.auto import tqdm
 from .. import __version__
 from ..data.windows import ACTION_DIM, WindowDataset, endpoint_conditions
 from ..envs import maze2d
+from ..integrity import DamagedArtifact, quarantine, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..models.diffusion import apply_conditioning, q_sample
 from ..models.helpers import cosine_beta_schedule
 from ..models.regressor import ValueNet
 from ..paths import artifacts
 from .artifacts import build_command, build_lock, config_hash, ensure_dataset, load_checkpoint
-from .integrity import DamagedArtifact, quarantine, usable, verified_file
 from .profiles import Profile
 from .train import TrainConfig, seeded, shorter_run, train
 

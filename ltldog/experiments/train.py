@@ -29,9 +29,9 @@ from tqdm.auto import tqdm
 
 from .. import __version__
 from ..data.windows import endpoint_conditions
+from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
 from .artifacts import ArtifactMismatch, config_diff, try_lock
-from .integrity import usable, verified_file
 
 T = TypeVar("T")
 

@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 
 from ..envs.maze2d import Maze
+from ..integrity import DamagedArtifact, quarantine, usable, verified_file
 from ..ltl import Formula
 from . import maze_planning as mp
 from .artifacts import build_lock
-from .integrity import DamagedArtifact, quarantine, usable, verified_file
 
 PLAN_METRICS = ("wall_cross", "goal_reached")
 FORMULA_METRICS = ("planning_sat", "planning_sat_dtl")

@@ -25,7 +25,7 @@ import warnings
 from pathlib import Path
 from typing import Iterator
 
-from ..paths import artifacts
+from .paths import artifacts
 
 RECORD_SUFFIX = ".check.json"
 FOLDER_RECORD = "checksums.json"

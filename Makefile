@@ -70,13 +70,9 @@ build/%.ipynb: notebooks/%.py $(STAMP)
 	@mkdir -p build
 	$(VENV)/bin/jupytext --quiet --to ipynb --set-kernel python3 -o $@ $<
 
-# At the smoke profile torch runs one thread: its tiny tensors gain nothing from a second one,
-# which only waits when another process holds a core (benchmarks/README.md).
-SMOKE_THREADS := $(if $(filter smoke,$(PROFILE)),OMP_NUM_THREADS=1)
-
 results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	@mkdir -p results/notebooks
-	$(SMOKE_THREADS) MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
 	mv $@.part.ipynb $@
 
 # The planners and value models a table needs, trained before its notebook runs in WORKERS
@@ -101,7 +97,7 @@ SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$((
 
 results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3
 	@mkdir -p results/notebooks/shards
-	$(SMOKE_THREADS) MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
+	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
 	mv $@.part.ipynb $@
 
 results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS) | artifacts-table3

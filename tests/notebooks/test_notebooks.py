@@ -34,7 +34,6 @@ def test_there_are_notebooks():
 def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "artifacts"))
     monkeypatch.setenv("MPLBACKEND", "agg")
-    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # tiny smoke nets: a second thread only adds waiting
     notebook = jupytext.read(source)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                        "language": "python"}

@@ -160,9 +160,17 @@ def usable(path: Path, rebuild: str | None = None, *, folder: bool = False,
         (verify_folder if folder else verify)(path, rebuild)
         return True
     except DamagedArtifact as error:
-        moved = quarantine(path)
-        warnings.warn(f"{error}; moved to {moved}, {then}", DamagedArtifactWarning, stacklevel=2)
+        discard(path, error, then=then)
         return False
+
+
+def discard(path: Path, error: DamagedArtifact, *, then: str = "rebuilding it") -> Path:
+    """Report `error` (a `DamagedArtifactWarning` naming the damage, its rebuild command and
+    where the artifact went) and move artifact `path` (a file or a folder) aside; returns where
+    it went."""
+    moved = quarantine(path)
+    warnings.warn(f"{error}; moved to {moved}, {then}", DamagedArtifactWarning, stacklevel=3)
+    return moved
 
 
 class DamagedArtifactWarning(UserWarning):

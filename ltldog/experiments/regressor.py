@@ -8,7 +8,6 @@ re-applied and regresses the target (MSE), or, as the Table VI ablation, classif
 """
 from __future__ import annotations
 
-import warnings
 from typing import Sequence
 
 import numpy as np
@@ -20,7 +19,7 @@ from tqdm.auto import tqdm
 from .. import __version__
 from ..data.windows import ACTION_DIM, WindowDataset, endpoint_conditions
 from ..envs import maze2d
-from ..integrity import DamagedArtifact, quarantine, usable, verified_file
+from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..models.diffusion import apply_conditioning, q_sample
 from ..models.helpers import cosine_beta_schedule
@@ -205,9 +204,7 @@ def _cached_targets(path, shape: tuple[int, int], rebuild: str | None) -> np.nda
     targets = np.load(path)
     if targets.shape == shape:
         return targets
-    moved = quarantine(path)
-    warnings.warn(str(DamagedArtifact(path, f"shape {targets.shape}, expected {shape}; moved to {moved}",
-                                      rebuild)), stacklevel=2)
+    discard(path, DamagedArtifact(path, f"shape {targets.shape}, expected {shape}", rebuild))
     return None
 
 

@@ -6,7 +6,6 @@ table cell is the mean +- std over groups.
 """
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -14,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..envs.maze2d import Maze
-from ..integrity import DamagedArtifact, quarantine, usable, verified_file
+from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula
 from . import maze_planning as mp
 from .artifacts import build_lock
@@ -81,8 +80,7 @@ def cached_trials(path: Path, make: Callable[[], pd.DataFrame], *, n_rows: int, 
             problem = _shape_problem(pd.read_csv(path), n_rows, columns)
             if problem is None:
                 return pd.read_csv(path)
-            moved = quarantine(path)
-            warnings.warn(f"{DamagedArtifact(path, problem, rebuild)}; moved to {moved}, rebuilding it", stacklevel=2)
+            discard(path, DamagedArtifact(path, problem, rebuild))
         frame = make()
         problem = _shape_problem(frame, n_rows, columns)
         if problem is not None:

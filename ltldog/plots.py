@@ -51,9 +51,9 @@ def draw_maze(maze: Maze, trajectories: Sequence[np.ndarray] = (), *, ax: Axes |
 
 def _square(ax: Axes, r: Square, colour, name: str, alpha: float) -> None:
     h = r.half_size
-    ax.add_patch(Rectangle((r.center[0] - h, r.center[1] - h), 2 * h, 2 * h, color=colour,
+    ax.add_patch(Rectangle((r.centre[0] - h, r.centre[1] - h), 2 * h, 2 * h, color=colour,
                            alpha=alpha, lw=0))
-    ax.text(r.center[0], r.center[1], name, ha="center", va="center", fontsize=7)
+    ax.text(r.centre[0], r.centre[1], name, ha="center", va="center", fontsize=7)
 
 
 def draw_pusht(state: np.ndarray, agent_path: np.ndarray | None = None, *, ax: Axes | None = None,

@@ -38,8 +38,8 @@ def test_regions_lie_in_free_space(maze):
     """
     grid = np.stack(np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41)), -1).reshape(-1, 2)
     for region in {**maze.regions, **maze.avoid_regions}.values():
-        assert maze.is_free(np.array(region.center)), region
-        points = np.array(region.center) + 0.999 * region.half_size * grid
+        assert maze.is_free(np.array(region.centre)), region
+        points = np.array(region.centre) + 0.999 * region.half_size * grid
         assert maze.is_free(points, clearance=maze2d.BALL_RADIUS).mean() > 0.6, region
     assert list(maze.regions) == [f"p{k}" for k in range(6)]
     assert bool(maze.avoid_regions) == (maze.name == "large")
@@ -49,7 +49,7 @@ def test_avoidance_blocks_leave_the_goal_reachable():
     from ltldog.envs.control import shortest_cell_path
 
     large = maze2d.make("large")
-    blocked = {tuple(large.xy_to_cell(r.center)) for r in large.avoid_regions.values()}
+    blocked = {tuple(large.xy_to_cell(r.centre)) for r in large.avoid_regions.values()}
     walled = large.map.copy()
     for c in blocked:
         walled[c] = 1
@@ -57,14 +57,14 @@ def test_avoidance_blocks_leave_the_goal_reachable():
     for cell in large.free_cells:
         if cell not in blocked:
             assert shortest_cell_path(maze, cell, large.goal_cell)[-1] == large.goal_cell
-    xs = [large.avoid_regions[n].center[0] for n in ("pl", "pm", "pr")]
+    xs = [large.avoid_regions[n].centre[0] for n in ("pl", "pm", "pr")]
     assert xs == sorted(xs)  # named left to right
 
 
 def test_label_signs_inside_outside_and_on_the_border():
     maze = maze2d.make("medium")
     r = maze.regions["p2"]
-    c, h = np.array(r.center), r.half_size
+    c, h = np.array(r.centre), r.half_size
     points = torch.tensor(np.array([c, c + [h / 2, -h / 2], c + [h, 0], c + [0, -h], c + [2 * h, 0],
                                     c + [h + 1e-3, h / 2]]))
     m = maze.label(points)[:, 2]
@@ -76,7 +76,7 @@ def test_label_signs_inside_outside_and_on_the_border():
 
 def test_label_feeds_the_ltl_core_differentiably():
     maze = maze2d.make("umaze")
-    p = [maze.regions[n].center for n in ("p2", "p5", "p0")]
+    p = [maze.regions[n].centre for n in ("p2", "p5", "p0")]
     path = torch.tensor(np.linspace(p[0], p[1], 20).tolist() + np.linspace(p[1], p[2], 20).tolist(),
                         requires_grad=True)
     values = maze.label(path)  # (T, 6)

@@ -36,8 +36,8 @@ def test_wall_crossing_is_detected_between_knots():
 
 def test_formula_value_and_satisfaction_agree_on_a_path():
     r = UMAZE.regions
-    path = np.concatenate([np.linspace(r["p5"].center, r["p0"].center, 30),
-                           np.linspace(r["p0"].center, UMAZE.goal_xy, 10)])[None]
+    path = np.concatenate([np.linspace(r["p5"].centre, r["p0"].centre, 30),
+                           np.linspace(r["p0"].centre, UMAZE.goal_xy, 10)])[None]
     formulas = [parse("F (p5 & F p0)"), parse("!p3 U p0")]
     verdicts = satisfaction(UMAZE, np.repeat(path, 2, axis=0), formulas)
     assert verdicts["exact"].tolist() == [True, False] and verdicts["dtl"].tolist() == [True, False]

@@ -9,14 +9,21 @@ dataset's limits; it is conditioned on its first and last observation.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
+import torch
 
 from ..envs.maze2d import D4RL_SUCCESS_RADIUS, Maze
 from .maze2d import Stream
 
 ACTION_DIM, OBS_DIM = 2, 4
+HELD_OUT = 0.1  # the share of a stream's paths whose windows no model trains on
+TRANSITION_DIM = ACTION_DIM + OBS_DIM
+# The columns of a Maze2d transition [action (2), observation (x, y, vx, vy)].
+MAZE2D_FIELDS = {"action": slice(0, ACTION_DIM), "observation": slice(ACTION_DIM, TRANSITION_DIM),
+                 "position": slice(ACTION_DIM, ACTION_DIM + 2), "velocity": slice(ACTION_DIM + 2, TRANSITION_DIM)}
 
 
 def endpoint_conditions(x0, action_dim: int = ACTION_DIM) -> dict:
@@ -25,31 +32,54 @@ def endpoint_conditions(x0, action_dim: int = ACTION_DIM) -> dict:
 
 
 @dataclass(frozen=True)
-class LimitsNormalizer:
-    """Per-column affine map of [low, high] onto [-1, 1]."""
+class Normalizer:
+    """Per-column affine map of [low, high] onto [-1, 1], with named column groups (`fields`).
+
+    `normalizer["position"]` is the map of those columns alone. `normalize` and `unnormalize`
+    take numpy arrays or torch tensors (differentiably, in the tensor's dtype and device);
+    `unnormalize` clips to [-1, 1] first, as Diffuser does, unless `clip=False`.
+    """
 
     low: np.ndarray
     high: np.ndarray
+    fields: Mapping[str, slice] = field(default_factory=dict)
 
     @classmethod
-    def fit(cls, x: np.ndarray) -> "LimitsNormalizer":
+    def fit(cls, x: np.ndarray, fields: Mapping[str, slice] | None = None) -> "Normalizer":
         x = np.asarray(x, dtype=float).reshape(-1, np.shape(x)[-1])
         low, high = x.min(0), x.max(0)
-        return cls(low, np.where(high > low, high, low + 1.0))
+        return cls(low, np.where(high > low, high, low + 1.0), dict(fields or {}))
 
-    def normalize(self, x: np.ndarray) -> np.ndarray:
-        return 2.0 * (np.asarray(x) - self.low) / (self.high - self.low) - 1.0
+    def __getitem__(self, name: str) -> "Normalizer":
+        if name not in self.fields:
+            raise KeyError(f"normaliser has no field {name!r}; it has {sorted(self.fields)}")
+        cols = self.fields[name]
+        return Normalizer(self.low[cols], self.high[cols])
 
-    def unnormalize(self, y: np.ndarray) -> np.ndarray:
-        """Inverse map; values are clipped to [-1, 1] first, as Diffuser does."""
-        return (np.clip(y, -1.0, 1.0) + 1.0) / 2.0 * (self.high - self.low) + self.low
+    def _bounds(self, x):
+        if isinstance(x, torch.Tensor):
+            return (torch.as_tensor(self.low, dtype=x.dtype, device=x.device),
+                    torch.as_tensor(self.high, dtype=x.dtype, device=x.device))
+        return self.low, self.high
+
+    def normalize(self, x):
+        low, high = self._bounds(x)
+        return 2.0 * (x - low) / (high - low) - 1.0
+
+    def unnormalize(self, y, *, clip: bool = True):
+        low, high = self._bounds(y)
+        if clip:
+            y = y.clamp(-1.0, 1.0) if isinstance(y, torch.Tensor) else np.clip(y, -1.0, 1.0)
+        return (y + 1.0) / 2.0 * (high - low) + low
 
     def state_dict(self) -> dict:
-        return {"low": self.low.tolist(), "high": self.high.tolist()}
+        return {"low": self.low.tolist(), "high": self.high.tolist(),
+                "fields": {k: [s.start, s.stop] for k, s in self.fields.items()}}
 
     @classmethod
-    def from_state_dict(cls, d: dict) -> "LimitsNormalizer":
-        return cls(np.asarray(d["low"], dtype=float), np.asarray(d["high"], dtype=float))
+    def from_state_dict(cls, d: dict) -> "Normalizer":
+        return cls(np.asarray(d["low"], dtype=float), np.asarray(d["high"], dtype=float),
+                   {k: slice(*v) for k, v in d.get("fields", {}).items()})
 
 
 def goal_region_paths(stream: Stream, maze: Maze) -> list[slice]:
@@ -61,37 +91,49 @@ def goal_region_paths(stream: Stream, maze: Maze) -> list[slice]:
 
 
 class WindowDataset:
-    """Windows of `horizon` steps (every `stride`-th) within goal-region paths.
+    """Windows of `knots` steps (every `stride`-th) within goal-region paths.
 
-    item k: {"trajectory": (horizon, 6) float32 normalised [action, observation],
-             "cond": {0: (4,) first observation, horizon - 1: (4,) last}} (normalised).
+    item k: {"trajectory": (knots, 6) float32 normalised [action, observation],
+             "cond": {0: (4,) first observation, knots - 1: (4,) last}} (normalised).
+    `path_of[k]` is the path window k lies in (paths are numbered in stream order).
     """
 
-    def __init__(self, stream: Stream, maze: Maze, horizon: int, stride: int = 1,
-                 normalizer: LimitsNormalizer | None = None) -> None:
-        if horizon < 2 or stride < 1:
-            raise ValueError(f"need horizon >= 2 and stride >= 1, got {horizon}, {stride}")
-        self.horizon, self.stride = horizon, stride
+    def __init__(self, stream: Stream, maze: Maze, knots: int, stride: int = 1,
+                 normalizer: Normalizer | None = None) -> None:
+        if knots < 2 or stride < 1:
+            raise ValueError(f"need knots >= 2 and stride >= 1, got {knots}, {stride}")
+        self.knots, self.stride = knots, stride
         self.data = np.concatenate([stream.actions, stream.observations[:-1]], axis=1)  # (N, 6)
-        self.normalizer = normalizer or LimitsNormalizer.fit(self.data)
-        span = (horizon - 1) * stride + 1
+        self.normalizer = normalizer or Normalizer.fit(self.data, MAZE2D_FIELDS)
+        span = (knots - 1) * stride + 1
         starts = [np.arange(p.start, p.stop - span + 1) for p in goal_region_paths(stream, maze)]
         self.starts = np.concatenate(starts) if starts else np.zeros(0, dtype=int)
+        self.path_of = np.concatenate([np.full(len(s), k) for k, s in enumerate(starts)]) if starts else self.starts
         if len(self.starts) == 0:
-            raise ValueError(f"no path of {span} steps in the stream for horizon {horizon}, "
+            raise ValueError(f"no path of {span} steps in the stream for {knots} knots at "
                              f"stride {stride}: generate a longer stream")
 
     def __len__(self) -> int:
         return len(self.starts)
 
+    def split(self, held_out: float = HELD_OUT) -> tuple[np.ndarray, np.ndarray]:
+        """(training, held-out) window indices: the windows of the last `held_out` share of
+        the paths are held out, so no held-out window shares a step with a training one."""
+        if not 0 < held_out < 1:
+            raise ValueError(f"held_out must lie in (0, 1), got {held_out}")
+        n_paths = int(self.path_of[-1]) + 1
+        if n_paths < 2:
+            raise ValueError("the stream has one usable path: nothing to hold out; generate a longer stream")
+        cut = min(max(1, int(round((1 - held_out) * n_paths))), n_paths - 1)
+        train, test = np.flatnonzero(self.path_of < cut), np.flatnonzero(self.path_of >= cut)
+        return train, test
+
     def batch(self, index: np.ndarray) -> np.ndarray:
-        """Windows `index` (B,) at once: (B, horizon, 6) float32, normalised."""
-        steps = self.starts[np.asarray(index)][:, None] + self.stride * np.arange(self.horizon)
+        """Windows `index` (B,) at once: (B, knots, 6) float32, normalised."""
+        steps = self.starts[np.asarray(index)][:, None] + self.stride * np.arange(self.knots)
         return self.normalizer.normalize(self.data[steps]).astype(np.float32)
 
     def __getitem__(self, k: int) -> dict:
-        s = self.starts[k]
-        window = self.normalizer.normalize(self.data[s : s + (self.horizon - 1) * self.stride + 1 : self.stride])
+        window = self.batch(np.array([k]))[0]
         obs = window[:, ACTION_DIM:]
-        return {"trajectory": window.astype(np.float32),
-                "cond": {0: obs[0].astype(np.float32), self.horizon - 1: obs[-1].astype(np.float32)}}
+        return {"trajectory": window, "cond": {0: obs[0], self.knots - 1: obs[-1]}}

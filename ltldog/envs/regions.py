@@ -22,12 +22,12 @@ class Square:
     """An axis-aligned square in world xy."""
 
     name: str
-    center: tuple[float, float]
+    centre: tuple[float, float]
     half_size: float
 
     def margin(self, xy: torch.Tensor) -> torch.Tensor:
         """(..., 2) -> (...): half_size - Chebyshev distance to the centre; > 0 strictly inside."""
-        c = torch.as_tensor(self.center, dtype=xy.dtype, device=xy.device)
+        c = torch.as_tensor(self.centre, dtype=xy.dtype, device=xy.device)
         return self.half_size - (xy - c).abs().amax(-1)
 
 

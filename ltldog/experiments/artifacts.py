@@ -9,7 +9,6 @@ asked for is refused with the keys that differ.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import shutil
@@ -20,6 +19,8 @@ from typing import Any, Iterator
 from .. import __version__
 from ..integrity import record_folder, usable, verify
 from ..paths import artifacts
+from . import seeds
+from .configs import artifact_identity, config_hash, for_maze
 from .profiles import Profile
 
 MINARI_NAMESPACE = "ltldog"
@@ -27,12 +28,6 @@ MINARI_NAMESPACE = "ltldog"
 
 class ArtifactMismatch(RuntimeError):
     """A cached artifact was made by a different config than the one asked for."""
-
-
-def config_hash(config: dict) -> str:
-    """12 hex digits of the SHA-256 of the config's canonical JSON."""
-    text = json.dumps(config, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 def config_diff(stored: dict, wanted: dict) -> list[str]:
@@ -114,30 +109,31 @@ def try_lock(target: Path) -> Iterator[bool]:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def dataset_config(profile: Profile, maze: str, seed: int) -> dict[str, Any]:
-    return {"kind": "maze2d-stream", "maze": maze, "n_steps": profile.steps_for(maze),
-            "noise": profile.data_noise, "seed": seed, "recipe": "d4rl-waypoint-v2"}
+def dataset_identity(profile: Profile, maze_name: str, seed: int) -> dict[str, Any]:
+    """What the Maze2d stream of (profile, maze, seed) is made from."""
+    return artifact_identity("maze2d-stream", maze=maze_name, data=for_maze(profile.data, maze_name), seed=seed)
 
 
-def dataset_folder(profile: Profile, maze: str, seed: int = 0) -> Path:
+def dataset_folder(profile: Profile, maze_name: str, seed: int = 0) -> Path:
     """The Minari dataset folder of (profile, maze, seed)."""
-    name = f"maze2d-{maze}-{config_hash(dataset_config(profile, maze, seed))}-v0"
+    name = f"maze2d-{maze_name}-{config_hash(dataset_identity(profile, maze_name, seed))}-v0"
     return artifacts() / "minari" / MINARI_NAMESPACE / name
 
 
-def ensure_dataset(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
-    """The Maze2d stream for (profile, maze, seed), generated and stored with Minari if missing.
+def ensure_dataset(profile: Profile, maze_name: str, seed: int = 0, *, progress: bool = True):
+    """The Maze2d stream for (profile, maze, seed), generated and stored with Minari if missing;
+    the expert draws from the seed stream `data` of the maze (`seeds`).
 
     Stored as Minari dataset `ltldog/maze2d-<maze>-<hash>-v0` under `<artifacts>/minari`, its
     config beside it in `config.json`.
     """
-    config = dataset_config(profile, maze, seed)
-    folder = dataset_folder(profile, maze, seed)
+    config = dataset_identity(profile, maze_name, seed)
+    folder = dataset_folder(profile, maze_name, seed)
     name = folder.name
     with build_lock(folder):
-        if usable(folder, build_command(profile, f"data:{maze}"), folder=True):
+        if usable(folder, build_command(profile, f"data:{maze_name}"), folder=True):
             return _load_dataset(folder, name, config)
-        _build_dataset(folder, name, config, maze, seed, progress)
+        _build_dataset(folder, name, config, maze_name, seeds.stream(seed, "data", maze_name), progress)
         return _load_dataset(folder, name, config)  # as stored (float32 actions), cold or cached
 
 
@@ -149,13 +145,13 @@ def _load_dataset(folder: Path, name: str, config: dict):
         return load_stream(f"{MINARI_NAMESPACE}/{name}")
 
 
-def _build_dataset(folder: Path, name: str, config: dict, maze: str, seed: int, progress: bool) -> None:
+def _build_dataset(folder: Path, name: str, config: dict, maze_name: str, seed: int, progress: bool) -> None:
     from ..data.maze2d import generate, minari_home, save_minari
     from ..envs import maze2d
 
     root = folder.parent.parent
-    world = maze2d.make(maze)
-    stream = generate(world, config["n_steps"], seed, noise=config["noise"], progress=progress)
+    world = maze2d.make(maze_name)
+    stream = generate(world, config["data"]["steps"], seed, noise=config["data"]["noise"], progress=progress)
     staging = root / f".staging-{uuid.uuid4().hex[:8]}"
     try:
         with minari_home(staging):

@@ -29,6 +29,7 @@ from tqdm.auto import tqdm
 
 from ..integrity import sound
 from ..models.regressor import POOLS
+from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("data", "planner", "regressor", "classifier", "avoid")
@@ -53,45 +54,46 @@ def parse_job(spec: str) -> tuple[str, str, str | None]:
     return kind, maze, pool
 
 
-def _value_model_args(profile: Profile, kind: str, maze: str, pool: str | None, seed: int) -> tuple[list, dict]:
-    from .avoid_table import avoid_formulas
-    from .ltl_table import formula_sets
-    from .regressor import task_maze
+def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str | None, seed: int):
+    """The value model spec a value-model job builds."""
+    from ..envs import maze2d
+    from .avoid_table import avoid_task
+    from .ltl_table import ltl_task
+    from .value_model import value_model_spec
 
     if kind == "avoid":
-        return avoid_formulas(), {"kind": "regressor", "regions": "avoid", "pool": pool}
-    return formula_sets(profile, task_maze(maze), seed)["train"], {"kind": kind, "pool": pool}
+        return value_model_spec(profile, avoid_task(), "regressor", seed, pool=pool)
+    return value_model_spec(profile, ltl_task(profile, maze2d.make(maze_name), seed), kind, seed, pool=pool)
 
 
 def artifact_path(profile: Profile, spec: str, seed: int = 0):
     """The final checkpoint file (a dataset: its folder) job `spec` makes."""
     from .artifacts import dataset_folder
     from .planner import planner_folder
-    from .regressor import regressor_folder
+    from .value_model import value_model_folder
 
     kind, maze, pool = parse_job(spec)
     if kind == "data":
         return dataset_folder(profile, maze, seed)
     if kind == "planner":
         return planner_folder(profile, maze, seed)[0] / "model.pt"
-    formulas, options = _value_model_args(profile, kind, maze, pool, seed)
-    return regressor_folder(profile, maze, formulas, seed, **options)[0] / "model.pt"
+    return value_model_folder(value_model_spec_of(profile, kind, maze, pool, seed))[0] / "model.pt"
 
 
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
     kind, maze, _ = parse_job(spec)
     if kind == "data":
-        return profile.steps_for(maze) / 100
-    steps = profile.train_steps[maze] if kind == "planner" else profile.regressor_train_steps[maze]
-    return steps * profile.knots(maze)
+        return for_maze(profile.data, maze).steps / 100
+    train = profile.planner_train if kind == "planner" else profile.value_train
+    return for_maze(train, maze).steps * profile.knots(maze)
 
 
 def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False) -> float:
     """Build job `spec` through the cache; returns its seconds."""
     from .artifacts import ensure_dataset
-    from .planner import ensure_model
-    from .regressor import ensure_regressor
+    from .planner import ensure_planner
+    from .value_model import ensure_value_model
 
     tic = time.perf_counter()
     profile = get_profile(profile_name)
@@ -99,10 +101,9 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
     if kind == "data":
         ensure_dataset(profile, maze, seed, progress=progress)
     elif kind == "planner":
-        ensure_model(profile, maze, seed, progress=progress)
+        ensure_planner(profile, maze, seed, progress=progress)
     else:
-        formulas, options = _value_model_args(profile, kind, maze, pool, seed)
-        ensure_regressor(profile, maze, formulas, seed, progress=progress, **options)
+        ensure_value_model(value_model_spec_of(profile, kind, maze, pool, seed), progress=progress)
     return time.perf_counter() - tic
 
 

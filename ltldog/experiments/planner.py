@@ -1,94 +1,201 @@
-"""The Diffuser planner of a profile: building it, training it through the cache, loading it."""
+"""The planner seam: a trained policy that plans a batch from starts, optionally guided.
+
+`Planner` holds a trained Diffuser, its normaliser, the task (a `Maze`), the sampling
+settings and the device; `planner.plan(starts, guide, seed=...)` returns world plans. Tables,
+figures and guide factories take a `Planner` instead of its parts. PushT's Diffusion Policy
+implements the same `Policy` protocol (observations instead of starts).
+
+`ensure_planner(profile, maze_name, seed)` builds it through the artifact cache (trained if
+missing; an interrupted training resumes).
+"""
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
 import torch
 
 from .. import __version__
-from ..data.windows import LimitsNormalizer, WindowDataset
+from ..data.windows import ACTION_DIM, OBS_DIM, TRANSITION_DIM, Normalizer, WindowDataset
 from ..envs import maze2d
+from ..envs.maze2d import Maze
+from ..guidance import Guide, sample
 from ..integrity import usable, verified_file
-from ..models.diffusion import GaussianDiffusion
+from ..ltl import Formula, evaluate
+from ..models.diffusion import Cond, GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
-from .artifacts import (
-    ArtifactMismatch, build_command, build_lock, config_hash, dataset_config, ensure_dataset, load_checkpoint)
+from . import seeds
+from .artifacts import ArtifactMismatch, build_command, build_lock, dataset_identity, ensure_dataset, load_checkpoint
+from .configs import PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
-from .train import TrainConfig, diffusion_loss, seeded, shorter_run, train, window_batches
+from .train import diffusion_loss, seeded, shorter_run, train, window_batches
 
-OBS_DIM, ACTION_DIM = 4, 2
-
-
-def model_config(profile: Profile, maze: str, seed: int) -> dict:
-    """The planner's identity (hashed for its cache folder). The key "prediction" appears
-    only for v-prediction, so the hashes of x0 and epsilon models made before it stay valid."""
-    return {"kind": "diffuser", "data": dataset_config(profile, maze, seed), "maze": maze,
-            "knots": profile.knots(maze), "stride": profile.stride, "dim": profile.dim,
-            "dim_mults": list(profile.dim_mults), "n_diffusion_steps": profile.n_diffusion_steps,
-            "predict_epsilon": profile.prediction == "epsilon", "seed": seed,
-            **({"prediction": "v"} if profile.prediction == "v" else {})}
+GuideFactory = Callable[[np.ndarray], Guide]  # batch rows -> the guide of those rows
+RefinerFactory = Callable[[np.ndarray], Callable[[torch.Tensor, Cond], torch.Tensor]]
 
 
-def train_config(profile: Profile, maze: str, seed: int) -> TrainConfig:
-    return TrainConfig(steps=profile.train_steps[maze], batch_size=profile.batch_size,
-                       lr=profile.lr, warmup=profile.warmup, grad_accum=profile.grad_accum, ema_start=profile.ema_start,
-                       checkpoint_every=profile.checkpoint_every, bf16=profile.bf16, seed=seed)
+class Policy(Protocol):
+    """What a table needs of a trained policy: plans (B, H, state) from a batch of starts."""
+
+    def plan(self, starts: np.ndarray, guide: GuideFactory | None = None, refiner: RefinerFactory | None = None,
+             *, seed: int, progress: bool = False, desc: str = "planning") -> np.ndarray: ...
 
 
-def build_diffusion(config: dict) -> GaussianDiffusion:
-    net = TemporalUnet(transition_dim=OBS_DIM + ACTION_DIM, dim=config["dim"],
-                       dim_mults=tuple(config["dim_mults"]))
-    return GaussianDiffusion(net, horizon=config["knots"], observation_dim=OBS_DIM,
-                             action_dim=ACTION_DIM, n_timesteps=config["n_diffusion_steps"],
-                             prediction=config.get("prediction") or (
-                                 "epsilon" if config["predict_epsilon"] else "x0"))
+@dataclass
+class Planner:
+    """A trained Diffuser for one maze. Plans are normalised (B, knots, 6) = [action (2),
+    observation (x, y, vx, vy)]; `normalizer` maps them to world units. `stride`: raw steps
+    between knots; `max_knot_step`: the longest knot-to-knot position step of the training
+    windows (normalised), for refinement; `identity`: what the cached model was built from."""
+
+    diffusion: GaussianDiffusion
+    normalizer: Normalizer
+    maze: Maze
+    sampling: SamplingConfig
+    stride: int = 1
+    max_knot_step: float | None = None
+    identity: dict = dataclasses.field(default_factory=dict)
+    device: str | torch.device = "cpu"
+
+    def __post_init__(self) -> None:
+        self.diffusion = self.diffusion.to(self.device).eval()
+
+    @property
+    def knots(self) -> int:
+        return self.diffusion.knots
+
+    def on(self, maze: Maze) -> "Planner":
+        """The same planner with `maze`'s propositions (e.g. its avoidance blocks)."""
+        return dataclasses.replace(self, maze=maze)
+
+    def conditions(self, starts: np.ndarray) -> Cond:
+        """Inpainting targets: each start state (B, 4) at knot 0, the goal with zero velocity last."""
+        obs = self.normalizer["observation"]
+        goal = np.broadcast_to(np.r_[self.maze.goal_xy, 0.0, 0.0], starts.shape)
+        norm = lambda s: torch.tensor(obs.normalize(np.asarray(s, dtype=float)), dtype=torch.float32)  # noqa: E731
+        return {0: norm(starts).to(self.device), self.knots - 1: norm(goal).to(self.device)}
+
+    def positions(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser)."""
+        return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
+
+    def world(self, x: torch.Tensor) -> np.ndarray:
+        """(B, H, 6) normalised -> (B, H, 4) world states (x, y, vx, vy)."""
+        return self.normalizer.unnormalize(x.detach().cpu().numpy())[..., self.normalizer.fields["observation"]]
+
+    def formula_value(self, formulas: Formula | Sequence[Formula], *, temperature: float = 1e-3,
+                      semantics: str = "ltlf"):
+        """`value(x0, rows=None)`: x0 (n, H, 6) normalised -> (n,) soft formula value of the planned
+        positions; `rows` picks each row's formula when `formulas` has one per batch element."""
+        props = list(self.maze.regions)
+        per_row = not isinstance(formulas, Formula)
+
+        def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
+            chosen = [formulas[i] for i in rows.tolist()] if per_row and rows is not None else formulas
+            return evaluate(chosen, self.maze.label(self.positions(x0)), props,
+                            temperature=temperature, semantics=semantics)
+
+        return value
+
+    def plan(self, starts: np.ndarray, guide: GuideFactory | None = None, refiner: RefinerFactory | None = None,
+             *, seed: int, progress: bool = False, desc: str = "planning") -> np.ndarray:
+        """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, sampled in batches of
+        `sampling.batch_size` with noise from `seed`. `guide(index)` returns the guide of the
+        batch rows `index` (so each chunk gets its own rows' formulas); `refiner(index)` a
+        function (x, cond) -> x applied to the sampled plans."""
+        out = []
+        gen = torch.Generator(device=self.device).manual_seed(seed)
+        size = self.sampling.batch_size
+        for lo in range(0, len(starts), size):
+            index = np.arange(lo, min(lo + size, len(starts)))
+            cond = self.conditions(starts[index])
+            x = sample(self.diffusion, cond, None if guide is None else guide(index),
+                       sampling_steps=self.sampling.sampling_steps, eta=self.sampling.eta, generator=gen,
+                       progress=progress, desc=f"{desc} {lo // size + 1}/{-(-len(starts) // size)}")
+            if refiner is not None:
+                x = refiner(index)(x, cond)
+            out.append(self.world(x))
+        return np.concatenate(out)
 
 
-def planner_folder(profile: Profile, maze: str, seed: int = 0):
-    """(cache folder, config) of the profile's planner for `maze`."""
-    config = {**model_config(profile, maze, seed), "train": vars(train_config(profile, maze, seed))}
-    return artifacts() / "models" / f"diffuser-{maze}-{config_hash(config)}", config
+def build_diffusion(config: PlannerConfig) -> GaussianDiffusion:
+    """The untrained Diffuser of a resolved planner config."""
+    net = TemporalUnet(transition_dim=TRANSITION_DIM, dim=config.dim, dim_mults=tuple(config.dim_mults))
+    return GaussianDiffusion(net, knots=config.knots, observation_dim=OBS_DIM, action_dim=ACTION_DIM,
+                             n_diffusion_steps=config.n_diffusion_steps, prediction=config.prediction)
 
 
-def ensure_model(profile: Profile, maze: str, seed: int = 0, *, progress: bool = True):
-    """(EMA diffusion in eval mode, normaliser) for the profile's maze, trained if missing.
+def planner_identity(profile: Profile, maze_name: str, seed: int = 0) -> dict:
+    """What the profile's planner for `maze_name` is built from (its cache key hashes it)."""
+    return artifact_identity("diffuser", maze=maze_name, data=dataset_identity(profile, maze_name, seed),
+                             planner=for_maze(profile.planner, maze_name),
+                             train=for_maze(profile.planner_train, maze_name), seed=seed)
 
-    Training resumes from `<dir>/train.pt` if an earlier run was interrupted; the final
-    model is `<dir>/model.pt` (config, EMA weights, normaliser).
+
+def planner_folder(profile: Profile, maze_name: str, seed: int = 0):
+    """(cache folder, identity) of the profile's planner for `maze_name`."""
+    identity = planner_identity(profile, maze_name, seed)
+    return artifacts() / "models" / f"diffuser-{maze_name}-{config_hash(identity)}", identity
+
+
+def ensure_planner(profile: Profile, maze_name: str, seed: int = 0, *, device: str | torch.device = "cpu",
+                   progress: bool = True) -> Planner:
+    """The profile's trained planner for `maze_name` on `device`, trained if missing.
+
+    Training resumes from `<dir>/train.pt` if an earlier run was interrupted; the final model
+    is `<dir>/model.pt` (identity, EMA weights, normaliser, losses).
     """
-    folder, config = planner_folder(profile, maze, seed)
+    folder, identity = planner_folder(profile, maze_name, seed)
     final = folder / "model.pt"
-    rebuild = build_command(profile, f"planner:{maze}")
+    rebuild = build_command(profile, f"planner:{maze_name}")
     with build_lock(folder):
         if not usable(final, rebuild):
-            _train_model(profile, maze, seed, config, folder, progress)
-        return load_model(final, config, rebuild=rebuild)
+            _train_planner(profile, maze_name, seed, identity, folder, progress)
+        return load_planner(final, profile.sampling, identity, rebuild=rebuild, device=device)
 
 
-def _train_model(profile: Profile, maze: str, seed: int, config: dict, folder, progress: bool) -> None:
-    """Train the diffusion model of `config` into `folder` (resuming or extending a run)."""
-    final = folder / "model.pt"
-    stream = ensure_dataset(profile, maze, seed, progress=progress)
-    dataset = WindowDataset(stream, maze2d.make(maze), config["knots"], profile.stride)
-    tc = train_config(profile, maze, seed)
-    diffusion = seeded(tc.seed, lambda: build_diffusion(config))
-    meta = {"model": config}
-    state = train(diffusion, window_batches(dataset, ACTION_DIM), diffusion_loss, tc,
-                  folder / "train.pt", meta=meta, progress=progress,
-                  extend=shorter_run(folder.parent.glob(f"diffuser-{maze}-*"),
-                                     {"train": vars(tc), **meta}, tc.steps))
-    with verified_file(final) as tmp:
-        torch.save({"config": config, "ema": state["ema"], "losses": state["losses"],
-                    "normalizer": dataset.normalizer.state_dict(), "version": __version__,
+def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, folder, progress: bool) -> None:
+    """Train the planner of `identity` into `folder` (resuming or extending a run)."""
+    config = for_maze(profile.planner, maze_name)
+    tc = for_maze(profile.planner_train, maze_name)
+    stream = ensure_dataset(profile, maze_name, seed, progress=progress)
+    dataset = WindowDataset(stream, maze2d.make(maze_name), config.knots, config.stride)
+    train_index, held_out = dataset.split()
+    diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config))
+    meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
+    state = train(diffusion, window_batches(dataset, train_index), diffusion_loss, tc, folder / "train.pt",
+                  seed=train_seed, meta=meta,
+                  held_out=window_batches(dataset, held_out), progress=progress,
+                  extend=shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta))
+    with verified_file(folder / "model.pt") as tmp:
+        torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
+                    "held_out_losses": state["held_out_losses"], "normalizer": dataset.normalizer.state_dict(),
+                    "max_knot_step": max_knot_step(dataset), "stride": config.stride, "version": __version__,
                     "steps_per_second": state["steps_per_second"]}, tmp)
 
 
-def load_model(path, config: dict | None = None, *, rebuild: str | None = None):
-    """Load `model.pt`; refuse it if it is damaged (`DamagedArtifact`, naming the command
-    `rebuild`) or if `config` is given and differs from the stored one."""
-    state = load_checkpoint(path, config, rebuild=rebuild)
-    diffusion = build_diffusion(state["config"])
+def max_knot_step(dataset: WindowDataset) -> float:
+    """The largest knot-to-knot position step of the training windows, normalised units."""
+    pos = dataset.normalizer.normalize(dataset.data)[:, dataset.normalizer.fields["position"]]
+    return float(np.linalg.norm(pos[dataset.stride:] - pos[:-dataset.stride], axis=1).max())
+
+
+def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: dict | None = None, *,
+                 rebuild: str | None = None, device: str | torch.device = "cpu") -> Planner:
+    """The planner saved at `path`; refused if damaged (`DamagedArtifact`, naming the command
+    `rebuild`) or if `identity` is given and differs from the stored one."""
+    state = load_checkpoint(path, identity, rebuild=rebuild)
+    stored = state["config"]
+    config = PlannerConfig(**{k: v for k, v in stored["planner"].items() if k != "type"})
+    diffusion = build_diffusion(dataclasses.replace(config, dim_mults=tuple(config.dim_mults)))
     diffusion.load_state_dict(state["ema"])
-    return diffusion.eval(), LimitsNormalizer.from_state_dict(state["normalizer"])
+    return Planner(diffusion, Normalizer.from_state_dict(state["normalizer"]), maze2d.make(stored["maze"]),
+                   sampling, stride=state["stride"], max_knot_step=state["max_knot_step"], identity=stored,
+                   device=device)
 
 
-__all__ = ["ArtifactMismatch", "build_diffusion", "ensure_model", "load_model", "model_config"]
+__all__ = ["ArtifactMismatch", "Planner", "Policy", "build_diffusion", "ensure_planner", "load_planner",
+           "planner_identity"]

@@ -19,7 +19,6 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TypeVar
 
@@ -32,23 +31,9 @@ from ..data.windows import endpoint_conditions
 from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
 from .artifacts import ArtifactMismatch, config_diff, try_lock
+from .configs import TrainConfig, as_data
 
 T = TypeVar("T")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    steps: int
-    batch_size: int
-    lr: float = 2e-4
-    warmup: int = 0
-    grad_accum: int = 1
-    ema_decay: float = 0.995
-    ema_every: int = 10
-    ema_start: int = 2000
-    checkpoint_every: int = 500
-    bf16: bool = False
-    seed: int = 0
 
 
 def seeded(seed: int, build: Callable[[], T]) -> T:
@@ -66,11 +51,13 @@ def lr_at(step: int, config: TrainConfig) -> float:
     return config.lr
 
 
-def window_batches(dataset, action_dim: int):
-    """`draw` for a trajectory model: random windows and their start/goal conditioning."""
+def window_batches(dataset, index: np.ndarray):
+    """`draw` for a trajectory model: random windows among `index` and their start/goal conditioning."""
+    index = np.asarray(index)
+
     def draw(rng: np.random.Generator, size: int):
-        x0 = torch.from_numpy(dataset.batch(rng.integers(len(dataset), size=size)))
-        return x0, endpoint_conditions(x0, action_dim)
+        x0 = torch.from_numpy(dataset.batch(index[rng.integers(len(index), size=size)]))
+        return x0, endpoint_conditions(x0)
     return draw
 
 
@@ -89,16 +76,22 @@ def _without_steps(meta: dict) -> dict:
             for v in d.values():
                 strip(v)
         return d
-    return strip(json.loads(json.dumps(meta)))
+    return strip(json.loads(json.dumps(as_data(meta))))
 
 
-def shorter_run(folders: Iterable[Path], meta: dict, steps: int) -> Path | None:
-    """The `train.pt` among `folders` of the longest run of at most `steps` steps that is
-    otherwise the run `meta` describes, or None.
+def run_meta(config: TrainConfig, seed: int, meta: dict | None = None) -> dict:
+    """What a training run is, as stored in its checkpoint: its config, seed and `meta`."""
+    return as_data({"train": config, "seed": seed, **(meta or {})})
+
+
+def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: dict | None = None) -> Path | None:
+    """The `train.pt` among `folders` of the longest run of at most `config.steps` steps that
+    is otherwise the run (`config`, `seed`, `meta`) describes, or None.
 
     The learning rate is constant after warm-up and the random states are stored, so going
     on from it gives exactly the longer run: a longer profile reuses a shorter one's work.
     """
+    meta, steps = run_meta(config, seed, meta), config.steps
     best, best_step = None, -1
     for folder in folders:
         path = Path(folder) / "train.pt"
@@ -119,16 +112,28 @@ def compile_requested(compile: bool | None = None) -> bool:
     return compile
 
 
-def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *,
-          meta: dict | None = None, progress: bool = True, extend: Path | None = None,
+def held_out_loss(model: torch.nn.Module, draw, loss_fn, config: TrainConfig) -> float:
+    """Mean loss of `model` on `config.eval_batches` held-out batches, the same batches and
+    noise at every call (their own generators, so training's random streams are untouched)."""
+    rng, gen = np.random.default_rng(0), torch.Generator().manual_seed(0)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        return float(np.mean([loss_fn(model, draw(rng, config.batch_size), gen).item()
+                              for _ in range(config.eval_batches)]))
+
+
+def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *, seed: int,
+          meta: dict | None = None, held_out=None, progress: bool = True, extend: Path | None = None,
           compile: bool | None = None) -> dict:
     """Train `model` in place; returns the final checkpoint dict (weights of model and EMA).
 
-    Resumes from `checkpoint` if it exists; otherwise, if `extend` names the checkpoint of a
-    shorter run of the same config (see `shorter_run`), goes on from there. `compile`: see
-    the module's docstring.
+    `seed` seeds the batches and the loss's noise. Every `config.eval_every` steps (and at the
+    end) the EMA model's loss on batches of `held_out` (a `draw` over data it does not train
+    on) is logged in `held_out_losses` [(step, loss)], so an under-trained model shows in the
+    run itself. Resumes from `checkpoint` if it exists; otherwise, if `extend` names the
+    checkpoint of a shorter run of the same config (see `shorter_run`), goes on from there.
+    `compile`: see the module's docstring.
     """
-    meta = {"train": asdict(config), **(meta or {})}
+    meta = run_meta(config, seed, meta)
     ema = copy.deepcopy(model).requires_grad_(False)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     step_loss = torch.compile(loss_fn) if compile_requested(compile) else loss_fn
@@ -137,10 +142,10 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
             return fn(model, batch, gen)
 
-    rng = np.random.default_rng(config.seed)
-    gen = torch.Generator().manual_seed(config.seed)
-    torch.manual_seed(config.seed)
-    step, losses = 0, []
+    rng = np.random.default_rng(seed)
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    step, losses, held = 0, [], []
     source = checkpoint if usable(checkpoint) else extend  # a damaged one is moved aside
     if source is not None:
         state = torch.load(source, weights_only=True)
@@ -154,6 +159,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         ema.load_state_dict(state["ema"])
         opt.load_state_dict(state["optimizer"])
         step, losses = state["step"], list(state["losses"])
+        held = [tuple(h) for h in state.get("held_out_losses", [])]
         rng.bit_generator.state = state["numpy_rng"]
         gen.set_state(state["torch_rng"])
     else:  # fail fast: one forward and backward pass before the long loop
@@ -162,7 +168,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
 
     def state_dict() -> dict:
         return {"model": model.state_dict(), "ema": ema.state_dict(),
-                "optimizer": opt.state_dict(), "step": step, "losses": losses, "meta": meta,
+                "optimizer": opt.state_dict(), "step": step, "losses": losses, "held_out_losses": held, "meta": meta,
                 "numpy_rng": rng.bit_generator.state, "torch_rng": gen.get_state(),
                 "version": __version__}
 
@@ -185,7 +191,9 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         bar.update(1)
         if warm is None:
             warm = (time.perf_counter(), step)
-        bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}")
+        if held_out is not None and (step % config.eval_every == 0 or step == config.steps):
+            held.append((step, held_out_loss(ema, held_out, loss_fn, config)))
+        bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", **({"held_out": f"{held[-1][1]:.4f}"} if held else {}))
         if step % config.checkpoint_every == 0 or step == config.steps:
             with verified_file(checkpoint) as tmp:
                 torch.save(state_dict(), tmp)

@@ -18,6 +18,7 @@ from ..ltl import Formula
 from . import maze_planning as mp
 from .artifacts import build_lock
 
+SEED_COLUMNS = ("seed", "starts_seed", "noise_seed")  # the root seed and the streams of a row's starts and noise
 PLAN_METRICS = ("wall_cross", "goal_reached")
 FORMULA_METRICS = ("planning_sat", "planning_sat_dtl")
 ROLLOUT_METRICS = ("reward", "rollout_sat", "rollout_sat_dtl")

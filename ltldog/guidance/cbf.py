@@ -24,6 +24,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from ..data.windows import MAZE2D_FIELDS, Normalizer
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
 from .sample import Guide
 
@@ -49,17 +50,16 @@ def square_barrier(centre: Sequence[float], half_side: float, power: int = 4) ->
 
 @dataclass
 class CBFGuide(Guide):
-    """RoS filter on the position columns `pos` of normalised plans (affine map low/high)."""
+    """RoS filter on the position columns `pos` of normalised plans; `positions` is the
+    normaliser of those columns (world <-> normalised)."""
     barriers: Sequence[Superellipse]
-    low: np.ndarray   # world coordinates of normalised -1 for the two position columns
-    high: np.ndarray  # ... and of +1
-    pos: slice = field(default_factory=lambda: slice(2, 4))
+    positions: Normalizer
+    pos: slice = field(default_factory=lambda: MAZE2D_FIELDS["position"])
     k: float = 1.0
     margin: float = 0.01
 
     def _world(self, x: torch.Tensor) -> torch.Tensor:
-        lo, hi = x.new_tensor(self.low), x.new_tensor(self.high)
-        return (x[..., self.pos] + 1) / 2 * (hi - lo) + lo
+        return self.positions.unnormalize(x[..., self.pos], clip=False)
 
     def filter(self, prev: torch.Tensor, proposal: torch.Tensor) -> torch.Tensor:
         """World positions (..., 2): the RoS step from `prev` towards `proposal`."""
@@ -75,9 +75,8 @@ class CBFGuide(Guide):
     def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
                    t: int, s: int, cond: Cond) -> torch.Tensor:
         world = self.filter(self._world(x_t), self._world(x_s))
-        lo, hi = x_s.new_tensor(self.low), x_s.new_tensor(self.high)
         out = x_s.clone()
-        out[..., self.pos] = 2 * (world - lo) / (hi - lo) - 1
+        out[..., self.pos] = self.positions.normalize(world)
         return apply_conditioning(out, cond, diffusion.action_dim)
 
 

@@ -28,26 +28,26 @@ class Guide:
         return x_s
 
 
-def timesteps(n_timesteps: int, n_steps: int | None = None) -> list[int]:
-    """Descending diffusion steps to visit: all of them, or `n_steps` evenly spaced."""
-    if n_steps is None or n_steps >= n_timesteps:
-        return list(range(n_timesteps - 1, -1, -1))
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-    grid = torch.linspace(n_timesteps - 1, 0, n_steps).round().long().tolist()
+def timesteps(n_diffusion_steps: int, sampling_steps: int | None = None) -> list[int]:
+    """Descending diffusion steps to visit: all of them, or `sampling_steps` evenly spaced."""
+    if sampling_steps is None or sampling_steps >= n_diffusion_steps:
+        return list(range(n_diffusion_steps - 1, -1, -1))
+    if sampling_steps < 1:
+        raise ValueError(f"sampling_steps must be >= 1, got {sampling_steps}")
+    grid = torch.linspace(n_diffusion_steps - 1, 0, sampling_steps).round().long().tolist()
     return sorted(set(grid), reverse=True)
 
 
 def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None, *,
-           n_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
+           sampling_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
            progress: bool = False, desc: str = "reverse diffusion") -> torch.Tensor:
     """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim))."""
     first = next(iter(cond.values()))
     B, device = first.shape[0], first.device
-    shape = (B, diffusion.horizon, diffusion.transition_dim)
+    shape = (B, diffusion.knots, diffusion.transition_dim)
     x = apply_conditioning(torch.randn(shape, device=device, generator=generator), cond,
                            diffusion.action_dim)
-    steps = timesteps(diffusion.n_timesteps, n_steps)
+    steps = timesteps(diffusion.n_diffusion_steps, sampling_steps)
     for i, t in enumerate(tqdm(steps, desc=desc, disable=not progress)):
         s = steps[i + 1] if i + 1 < len(steps) else -1
         if guide is not None:

@@ -1,6 +1,6 @@
 """DDPM over trajectories with start/goal inpainting (Diffuser's GaussianDiffusion).
 
-Symbols: T = `n_timesteps` (diffusion steps), H = `horizon`; a trajectory x is (batch, H,
+Symbols: T = `n_diffusion_steps`, H = `knots` (planned steps); a trajectory x is (batch, H,
 transition) with transition = [action (action_dim), observation]. `cond` maps a time index
 to the observations it pins, e.g. {0: start (B, obs_dim), H - 1: goal (B, obs_dim)};
 `apply_conditioning` overwrites them in training inputs and after every reverse step.
@@ -30,9 +30,25 @@ def q_sample(x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor, sqrt_alphas
             + extract(sqrt_one_minus_alphas_cumprod, t, x0.shape) * noise)
 
 
+def noise_schedule(n_diffusion_steps: int) -> dict[str, torch.Tensor]:
+    """The one noise schedule (cosine, Nichol & Dhariwal 2021) of the planner and of every
+    model that reads its noisy trajectories: betas and the tables derived from them."""
+    betas = cosine_beta_schedule(n_diffusion_steps)
+    alphas_cumprod = torch.cumprod(1.0 - betas, dim=0)
+    return {"betas": betas,
+            # forward process q(x_t | x_0) = N(sqrt(abar_t) x_0, (1 - abar_t) I)
+            "alphas_cumprod": alphas_cumprod,
+            "alphas_cumprod_prev": torch.cat([torch.ones(1), alphas_cumprod[:-1]]),
+            "sqrt_alphas_cumprod": alphas_cumprod.sqrt(),
+            "sqrt_one_minus_alphas_cumprod": (1.0 - alphas_cumprod).sqrt(),
+            # x_0 from x_t and epsilon
+            "sqrt_recip_alphas_cumprod": (1.0 / alphas_cumprod).sqrt(),
+            "sqrt_recipm1_alphas_cumprod": (1.0 / alphas_cumprod - 1).sqrt()}
+
+
 class GaussianDiffusion(nn.Module):
-    def __init__(self, model: nn.Module, *, horizon: int, observation_dim: int, action_dim: int,
-                 n_timesteps: int, prediction: str = "x0", clip_denoised: bool = True) -> None:
+    def __init__(self, model: nn.Module, *, knots: int, observation_dim: int, action_dim: int,
+                 n_diffusion_steps: int, prediction: str = "x0", clip_denoised: bool = True) -> None:
         """`prediction`: what the network outputs: "x0" (the authors' Maze2d Diffuser),
         "epsilon" (the noise), or "v" = sqrt(abar) eps - sqrt(1 - abar) x0 (Salimans & Ho
         2022), which reads like x0 at high noise and like an identity skip at low noise."""
@@ -40,23 +56,13 @@ class GaussianDiffusion(nn.Module):
         if prediction not in ("x0", "epsilon", "v"):
             raise ValueError(f"prediction must be 'x0', 'epsilon' or 'v', got {prediction!r}")
         self.model = model
-        self.horizon, self.observation_dim, self.action_dim = horizon, observation_dim, action_dim
+        self.knots, self.observation_dim, self.action_dim = knots, observation_dim, action_dim
         self.transition_dim = observation_dim + action_dim
-        self.n_timesteps = n_timesteps
+        self.n_diffusion_steps = n_diffusion_steps
         self.prediction, self.clip_denoised = prediction, clip_denoised
 
-        betas = cosine_beta_schedule(n_timesteps)
-        alphas_cumprod = torch.cumprod(1.0 - betas, dim=0)
-        alphas_cumprod_prev = torch.cat([torch.ones(1), alphas_cumprod[:-1]])
-        self.register_buffer("betas", betas)
-        # forward process q(x_t | x_0) = N(sqrt(abar_t) x_0, (1 - abar_t) I)
-        self.register_buffer("alphas_cumprod", alphas_cumprod)
-        self.register_buffer("alphas_cumprod_prev", alphas_cumprod_prev)
-        self.register_buffer("sqrt_alphas_cumprod", alphas_cumprod.sqrt())
-        self.register_buffer("sqrt_one_minus_alphas_cumprod", (1.0 - alphas_cumprod).sqrt())
-        # x_0 from x_t and epsilon
-        self.register_buffer("sqrt_recip_alphas_cumprod", (1.0 / alphas_cumprod).sqrt())
-        self.register_buffer("sqrt_recipm1_alphas_cumprod", (1.0 / alphas_cumprod - 1).sqrt())
+        for name, table in noise_schedule(n_diffusion_steps).items():
+            self.register_buffer(name, table)
 
     # --- training ------------------------------------------------------------------------
     def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
@@ -66,7 +72,7 @@ class GaussianDiffusion(nn.Module):
     def loss(self, x0: torch.Tensor, cond: Cond, generator: torch.Generator | None = None) -> torch.Tensor:
         """MSE of the denoiser at a uniform random step; x0 (B, H, transition)."""
         B = x0.shape[0]
-        t = torch.randint(0, self.n_timesteps, (B,), device=x0.device, generator=generator)
+        t = torch.randint(0, self.n_diffusion_steps, (B,), device=x0.device, generator=generator)
         noise = torch.randn(x0.shape, device=x0.device, generator=generator)
         x_t = apply_conditioning(self.q_sample(x0, t, noise), cond, self.action_dim)
         out = self.model(x_t, t)

@@ -51,9 +51,9 @@ def upsample(dim: int) -> nn.Module:
     return nn.ConvTranspose1d(dim, dim, 4, stride=2, padding=1)
 
 
-def cosine_beta_schedule(n_timesteps: int, s: float = 0.008) -> torch.Tensor:
+def cosine_beta_schedule(n_diffusion_steps: int, s: float = 0.008) -> torch.Tensor:
     """Nichol & Dhariwal's cosine schedule as Diffuser uses it: betas clipped at 0.999, float32."""
-    steps = n_timesteps + 1
+    steps = n_diffusion_steps + 1
     x = torch.linspace(0, steps, steps, dtype=torch.float64)
     alphas_cumprod = torch.cos(((x / steps) + s) / (1 + s) * math.pi * 0.5) ** 2
     alphas_cumprod = alphas_cumprod / alphas_cumprod[0]

@@ -66,12 +66,12 @@ POOLS = ("meanmax", "mean", "flatten")
 
 class TrajectoryEncoder(nn.Module):
     def __init__(self, *, transition_dim: int, dim: int = 32, dim_mults: tuple[int, ...] = (1, 4, 8),
-                 kernel: int = 5, pool: str = "meanmax", horizon: int | None = None) -> None:
+                 kernel: int = 5, pool: str = "meanmax", knots: int | None = None) -> None:
         super().__init__()
         if pool not in POOLS:
             raise ValueError(f"pool must be one of {POOLS}, got {pool!r}")
-        if pool == "flatten" and not horizon:
-            raise ValueError("pool='flatten' needs the trajectory length: pass horizon=")
+        if pool == "flatten" and not knots:
+            raise ValueError("pool='flatten' needs the trajectory length: pass knots=")
         dims = [transition_dim, *(dim * m for m in dim_mults)]
         self.time_mlp = nn.Sequential(
             SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), nn.Mish(), nn.Linear(dim * 4, dim))
@@ -79,8 +79,8 @@ class TrajectoryEncoder(nn.Module):
             nn.ModuleList([ResidualTemporalBlock(a, b, dim, kernel), ResidualTemporalBlock(b, b, dim, kernel),
                            downsample(b)]) for a, b in zip(dims[:-1], dims[1:]))
         self.pool = pool
-        self.horizon = horizon
-        length = horizon or 1
+        self.knots = knots
+        length = knots or 1
         for _ in dim_mults:  # each downsample: ceil(length / 2)
             length = (length + 1) // 2
         self.out_dim = dims[-1] * {"meanmax": 2, "mean": 1, "flatten": length}[pool]
@@ -92,8 +92,8 @@ class TrajectoryEncoder(nn.Module):
         for block1, block2, down in self.levels:
             h = down(block2(block1(h, t_emb), t_emb))
         if self.pool == "flatten":
-            if x.shape[1] != self.horizon:
-                raise ValueError(f"pool='flatten' was built for {self.horizon} knots, got {x.shape[1]}")
+            if x.shape[1] != self.knots:
+                raise ValueError(f"pool='flatten' was built for {self.knots} knots, got {x.shape[1]}")
             pooled = h.flatten(1)
         elif self.pool == "mean":
             pooled = h.mean(-1)
@@ -105,10 +105,10 @@ class TrajectoryEncoder(nn.Module):
 class ValueNet(nn.Module):
     def __init__(self, *, transition_dim: int, n_formula_features: int, dim: int = 32,
                  dim_mults: tuple[int, ...] = (1, 4, 8), formula_dim: int = 32, hidden: int = 256,
-                 pool: str = "meanmax", horizon: int | None = None) -> None:
+                 pool: str = "meanmax", knots: int | None = None) -> None:
         super().__init__()
         self.trajectory = TrajectoryEncoder(transition_dim=transition_dim, dim=dim, dim_mults=dim_mults,
-                                            pool=pool, horizon=horizon)
+                                            pool=pool, knots=knots)
         self.formula = FormulaEncoder(n_features=n_formula_features, out_dim=formula_dim)
         self.head = nn.Sequential(
             nn.Linear(self.trajectory.out_dim + dim + formula_dim, hidden), nn.Mish(), nn.Linear(hidden, 1))

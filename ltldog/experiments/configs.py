@@ -1,0 +1,197 @@
+"""Typed configs: each a frozen dataclass for one part of an experiment, and artifact keys.
+
+A profile (`profiles.Profile`) is made of these sections. A field may hold one value or a
+dict with one value per maze; `for_maze` resolves the dicts. An artifact's cache key is
+`artifact_key(kind, **parts)`: the hash of exactly the resolved configs it is built from and
+of `SCHEMA`, so a field added to a section enters every key that depends on that section,
+and no list of fields is kept by hand.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from ..ltl import Formula
+
+SCHEMA = 2  # bump when what an artifact holds changes without a config changing
+MAZES = ("umaze", "medium", "large")
+
+C = TypeVar("C")
+
+
+def _per_maze(umaze, medium, large) -> dict:
+    return {"umaze": umaze, "medium": medium, "large": large}
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """The Maze2d stream: steps per maze (D4RL's commonly cited 1M / 2M / 4M; reference §5.4
+    marks them unverified), the expert's action noise (D4RL v1 likely 0, Minari 0.5)."""
+    steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(1_000_000, 2_000_000, 4_000_000))
+    noise: float = 0.0
+    recipe: str = "d4rl-waypoint-v2"
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Diffuser (reference/official-code.md §2): `horizon_steps` raw environment steps per
+    plan; the network plans `knots = horizon_steps // stride` of them; the temporal U-Net
+    (`dim`, `dim_mults`); the DDPM's `n_diffusion_steps` and what its network predicts:
+    x0 (the authors' Maze2d Diffuser), epsilon or v."""
+    horizon_steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(256, 384, 512))
+    stride: int = 1
+    dim: int = 32
+    dim_mults: tuple[int, ...] = (1, 4, 8)
+    n_diffusion_steps: int = 256
+    prediction: str = "x0"
+
+    @property
+    def knots(self) -> int:
+        """Planned steps per plan (resolved configs only)."""
+        if isinstance(self.horizon_steps, dict):
+            raise TypeError("knots of a per-maze PlannerConfig: resolve it with for_maze first")
+        return self.horizon_steps // self.stride
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run of `ltldog.experiments.train.train`: Adam at a constant rate after a
+    linear warm-up, gradient accumulation, an EMA copy, checkpoints, bf16 autocast, and a
+    held-out loss every `eval_every` steps over `eval_batches` batches."""
+    steps: int | dict[str, int]
+    batch_size: int
+    lr: float = 2e-4
+    warmup: int = 0
+    grad_accum: int = 1
+    ema_decay: float = 0.995
+    ema_every: int = 10
+    ema_start: int = 2000
+    checkpoint_every: int = 500
+    bf16: bool = False
+    eval_every: int = 1000
+    eval_batches: int = 4
+
+
+@dataclass(frozen=True)
+class SamplingConfig:
+    """The reverse process: `sampling_steps` evenly spaced diffusion steps (None: all, as the
+    authors), DDIM's eta (1: DDPM), plans per batch."""
+    sampling_steps: int | None = None
+    eta: float = 1.0
+    batch_size: int = 1000
+
+
+@dataclass(frozen=True)
+class PosteriorConfig:
+    """LTLDoG-S (the authors': scale 10, 10 repeats, t_stopgrad 2; reference §5). The
+    project's variant recomputes the gradient per repeat and has its own scale, chosen on
+    formulas outside the evaluation set (benchmarks/guidance_sweep.py)."""
+    scale: float = 10.0
+    n_guide_steps: int = 10
+    t_stopgrad: int = 2
+    scale_recompute: float = 1.0
+
+
+@dataclass(frozen=True)
+class LearnedGuidanceConfig:
+    """LTLDoG-R and classifier guidance (the authors: scale 50, 10 repeats, t_stopgrad 2)."""
+    scale: float = 50.0
+    n_guide_steps: int = 10
+    t_stopgrad: int = 2
+
+
+@dataclass(frozen=True)
+class TargetRecipe:
+    """How a value model's targets are computed: `ltldog.ltl.evaluate` under `semantics` at
+    `temperature` (near-hard) on clean windows."""
+    semantics: str = "ltlf"
+    temperature: float = 1e-3
+
+
+@dataclass(frozen=True)
+class ValueConfig:
+    """LTLDoG-R's value model: the reduction of its trajectory features over time (`ValueNet`:
+    "meanmax", the project's; "mean"; "flatten", the authors' Maze2d net; reference §6),
+    how many training windows get targets (the authors: all), and the target recipe."""
+    pool: str = "meanmax"
+    windows: int = 10**9
+    targets: TargetRecipe = field(default_factory=TargetRecipe)
+
+
+@dataclass(frozen=True)
+class CBFConfig:
+    """SafeDiffuser's RoS filter: class-K gain `k`, robust `margin`, superellipse `power`."""
+    k: float = 1.0
+    margin: float = 0.01
+    power: int = 4
+
+
+@dataclass(frozen=True)
+class FormulaSetConfig:
+    """The evaluation formulas: `n` distinct draws of `sampler` over a maze's regions, the
+    first `train_share` of them the training set (LTLDoG-R trains on it), the rest held out."""
+    sampler: str = "Until_1_2_1_1"
+    n: int = 200
+    train_share: float = 0.8
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Evaluation sizes: random starts for unguided checks; the formula set and trials per
+    formula; avoidance groups x trials per group (paper: 10 x 100)."""
+    starts: int = 100
+    formula_set: FormulaSetConfig = field(default_factory=FormulaSetConfig)
+    trials: int = 10
+    avoid_groups: int = 10
+    avoid_group_size: int = 100
+
+
+def for_maze(config: C, maze_name: str) -> C:
+    """`config` with every per-maze dict field (nested configs too) replaced by its value for
+    `maze_name`."""
+    changes = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if isinstance(value, dict):
+            if maze_name not in value:
+                raise ValueError(f"{type(config).__name__}.{f.name} has no value for maze {maze_name!r} "
+                                 f"(it has {sorted(value)})")
+            changes[f.name] = value[maze_name]
+        elif dataclasses.is_dataclass(value):
+            changes[f.name] = for_maze(value, maze_name)
+    return dataclasses.replace(config, **changes)
+
+
+def as_data(value: Any) -> Any:
+    """A config (or a dict / list of them) as plain JSON data, each config tagged with its type;
+    formulas as their text; fields marked `metadata={"key": False}` (labels) left out."""
+    if isinstance(value, Formula):
+        return str(value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {"type": type(value).__name__,
+                **{f.name: as_data(getattr(value, f.name)) for f in dataclasses.fields(value)
+                   if f.metadata.get("key", True)}}
+    if isinstance(value, dict):
+        return {str(k): as_data(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [as_data(v) for v in value]
+    return value
+
+
+def config_hash(data: Any) -> str:
+    """12 hex digits of the SHA-256 of `as_data(data)`'s canonical JSON."""
+    text = json.dumps(as_data(data), sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def artifact_identity(kind: str, **parts: Any) -> dict:
+    """What an artifact of `kind` is made from, as JSON data (stored beside it)."""
+    return as_data({"schema": SCHEMA, "kind": kind, **parts})
+
+
+def artifact_key(kind: str, **parts: Any) -> str:
+    """The cache key of an artifact of `kind` built from exactly `parts` (configs, names, seeds)."""
+    return config_hash(artifact_identity(kind, **parts))

@@ -1,0 +1,139 @@
+"""Methods: what each compared method is, the guidance settings it resolves to, its guides.
+
+A `Method` names how it guides. `guidance(method, profile, task, seed)` resolves it against a
+profile into one frozen config holding exactly what its guide reads (for learned guidance,
+the value model's whole spec too); trial caches hash that config, so retuning one method
+leaves the others' cached trials valid and no list of fields is kept by hand.
+`method_guides(guidance, planner, formulas)` turns it into the guide and refiner factories
+that `Planner.plan` takes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..guidance import CBFGuide, PosteriorGuide, refine, square_barrier
+from ..ltl import Formula
+from .configs import CBFConfig, LearnedGuidanceConfig
+from .planner import GuideFactory, Planner, RefinerFactory
+from .profiles import Profile
+from .value_model import Task, ValueModelSpec, ensure_value_model, learned_guides, value_model_spec
+
+
+@dataclass(frozen=True)
+class Method:
+    """`guide`: None (unguided), "posterior" (LTLDoG-S), "regressor" (LTLDoG-R), "classifier"
+    (binary classifier guidance) or "cbf" (SafeDiffuser); the rest are named variants."""
+    name: str
+    guide: str | None = None
+    semantics: str = "ltlf"  # LTLDoG-S's evaluator: "ltlf" or the authors' "dtl"
+    recompute: bool = False  # LTLDoG-S: recompute the gradient per repeat (the project's variant)
+    refine: bool = False  # LTLDoG-S, then refine the failing plans (the project's variant)
+    pool: str | None = None  # LTLDoG-R: the value net's pooling; None: the profile's
+
+
+METHODS = {m.name: m for m in (
+    Method("diffuser"),
+    Method("ltldog_s", "posterior"),
+    Method("ltldog_r", "regressor"),
+    Method("classifier", "classifier"),
+    Method("safediffuser", "cbf"),
+    Method("ltldog_s_dtl", "posterior", semantics="dtl"),  # the authors' evaluator
+    Method("ltldog_s_recompute", "posterior", recompute=True),
+    Method("ltldog_s_refine", "posterior", refine=True),
+    Method("ltldog_r_meanpool", "regressor", pool="mean"),  # value net pools by mean only
+    Method("ltldog_r_flatten", "regressor", pool="flatten"),  # the authors' value net: no pooling
+)}
+
+
+@dataclass(frozen=True)
+class PosteriorGuidance:
+    scale: float
+    n_guide_steps: int
+    t_stopgrad: int
+    recompute: bool
+    semantics: str
+    refine: bool
+
+
+@dataclass(frozen=True)
+class LearnedGuidance:
+    guide: LearnedGuidanceConfig
+    value_model: ValueModelSpec
+
+
+@dataclass(frozen=True)
+class CBFGuidance:
+    cbf: CBFConfig
+
+
+Guidance = PosteriorGuidance | LearnedGuidance | CBFGuidance | None
+
+
+def get_method(name: str) -> Method:
+    if name not in METHODS:
+        raise ValueError(f"unknown method {name!r}; known: {sorted(METHODS)}")
+    return METHODS[name]
+
+
+def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidance:
+    """The settings `method` guides with on `task` under `profile` (None: unguided)."""
+    m = get_method(method)
+    if m.guide is None:
+        return None
+    if m.guide == "cbf":
+        return CBFGuidance(profile.cbf)
+    if m.guide == "posterior":
+        p = profile.posterior
+        return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
+                                 m.recompute, m.semantics, m.refine)
+    spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool)
+    return LearnedGuidance(profile.learned, spec)
+
+
+def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formula], *,
+                  progress: bool = True) -> tuple[GuideFactory | None, RefinerFactory | None]:
+    """(guide factory, refiner factory) for per-row `formulas`; a value model is built (or
+    read) through the cache."""
+    if settings is None:
+        return None, None
+    if isinstance(settings, CBFGuidance):
+        guide = cbf_guide(planner, settings.cbf)
+        return (lambda index: guide), None
+    if isinstance(settings, PosteriorGuidance):
+        return posterior_guides(planner, formulas, settings), (refiners(planner, formulas) if settings.refine else None)
+    model = ensure_value_model(settings.value_model, progress=progress).to(planner.device)
+    return learned_guides(model, planner.maze, formulas, settings.guide), None
+
+
+def posterior_guides(planner: Planner, formulas: Sequence[Formula], settings: PosteriorGuidance) -> GuideFactory:
+    """LTLDoG-S guides for per-row formulas."""
+    def make(index: np.ndarray) -> PosteriorGuide:
+        value = planner.formula_value([formulas[i] for i in index], semantics=settings.semantics)
+        return PosteriorGuide(value, scale=settings.scale, n_guide_steps=settings.n_guide_steps,
+                              t_stopgrad=settings.t_stopgrad, recompute=settings.recompute)
+    return make
+
+
+def refiners(planner: Planner, formulas: Sequence[Formula]) -> RefinerFactory:
+    """Refine each row's plan under its own formula, steps bounded by the training windows'."""
+    if planner.max_knot_step is None:
+        raise ValueError("refinement needs the planner's max_knot_step (stored with models trained since schema 2)")
+
+    def make(index: np.ndarray):
+        value = planner.formula_value([formulas[i] for i in index])
+        return lambda x, cond: refine(x, value, cond, action_dim=planner.diffusion.action_dim,
+                                      max_step=planner.max_knot_step)
+    return make
+
+
+def cbf_guide(planner: Planner, config: CBFConfig = CBFConfig()) -> CBFGuide:
+    """SafeDiffuser (RoS) with one superellipse barrier around each of the maze's regions."""
+    barriers = [square_barrier(r.centre, r.half_size, config.power) for r in planner.maze.regions.values()]
+    return CBFGuide(barriers, planner.normalizer["position"], pos=planner.normalizer.fields["position"],
+                    k=config.k, margin=config.margin)
+
+
+__all__ = ["METHODS", "Method", "Guidance", "guidance", "method_guides", "get_method", "cbf_guide"]

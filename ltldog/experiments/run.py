@@ -1,0 +1,24 @@
+"""One experiment run: a profile, the root seed of its seed streams, where plans are sampled."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .planner import Planner, ensure_planner
+from .profiles import Profile
+
+
+@dataclass
+class Run:
+    """What every table function of a run shares; `planner(maze_name)` is loaded (or trained)
+    once per run."""
+    profile: Profile
+    seed: int = 0
+    device: str = "cpu"
+    progress: bool = True
+    _planners: dict = field(default_factory=dict, repr=False)
+
+    def planner(self, maze_name: str) -> Planner:
+        if maze_name not in self._planners:
+            self._planners[maze_name] = ensure_planner(self.profile, maze_name, self.seed, device=self.device,
+                                                       progress=self.progress)
+        return self._planners[maze_name]

@@ -64,7 +64,7 @@ def sample_seconds(profile, maze: str, batch: int, guided: bool, reverse_steps: 
     sample(d, cond, guide, n_steps=reverse_steps)  # a few evenly spaced steps, same cost each
     _sync(device)
     per_step = (time.perf_counter() - start) / reverse_steps
-    return per_step * len(timesteps(d.n_timesteps, profile.sampling_steps))
+    return per_step * len(timesteps(d.n_diffusion_steps, profile.sampling_steps))
 
 
 def main() -> None:

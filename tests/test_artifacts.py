@@ -18,7 +18,30 @@ def test_get_profile_lists_known_names():
     assert get_profile("laptop").name == "laptop"
     with pytest.raises(ValueError, match=r"known profiles: \['laptop', 'paper', 'smoke'\]"):
         get_profile("huge")
-    assert PROFILES["paper"].steps_for("large") == 4_000_000
+    assert PROFILES["paper"].data.steps["large"] == 4_000_000
+
+
+def test_profile_overrides_name_their_section_and_field():
+    smoke = get_profile("smoke")
+    changed = smoke.override(sampling={"sampling_steps": 4})
+    assert changed.sampling.sampling_steps == 4 and smoke.sampling.sampling_steps is None
+    with pytest.raises(ValueError, match="unknown profile section 'samplng'"):
+        smoke.override(samplng={"sampling_steps": 4})
+    with pytest.raises(ValueError, match=r"unknown fields \['steps'\] of profile section 'sampling'"):
+        smoke.override(sampling={"steps": 4})
+
+
+def test_keys_follow_exactly_the_sections_an_artifact_is_built_from():
+    from ltldog.experiments.planner import planner_folder
+
+    smoke = get_profile("smoke")
+    key = lambda p: (artifacts.dataset_folder(p, "umaze"), planner_folder(p, "umaze")[0])  # noqa: E731
+    assert key(smoke.override(sampling={"sampling_steps": 4}))[1] == key(smoke)[1]  # not in the planner
+    more_data = key(smoke.override(data={"noise": 0.5}))
+    assert more_data[0] != key(smoke)[0] and more_data[1] != key(smoke)[1]  # the planner reads the data
+    other_maze = smoke.override(planner={"horizon_steps": {**smoke.planner.horizon_steps, "large": 128}})
+    assert key(other_maze) == key(smoke)  # another maze's entry
+    assert key(smoke.override(planner={"dim": 16}))[0] == key(smoke)[0]
 
 
 def test_ensure_dataset_builds_once_then_reuses(store):
@@ -39,10 +62,10 @@ def test_a_mismatched_artifact_is_refused(store):
     artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
     (folder,) = (store / "minari" / "ltldog").iterdir()
     meta = json.loads((folder / "config.json").read_text())
-    meta["config"]["noise"] = 0.5
+    meta["config"]["data"]["noise"] = 0.5
     (folder / "config.json").write_text(json.dumps(meta))
     record_folder(folder)  # a sound dataset of another config, not a damaged one
-    with pytest.raises(artifacts.ArtifactMismatch, match=r"noise: 0.5 -> 0.0"):
+    with pytest.raises(artifacts.ArtifactMismatch, match=r"'noise': 0.5.*'noise': 0.0"):
         artifacts.ensure_dataset(profile, "umaze", seed=0, progress=False)
 
 

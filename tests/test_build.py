@@ -35,20 +35,26 @@ def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):
     assert [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs] == stamps
 
 
-def test_a_methods_trial_key_follows_only_the_pooling_it_uses():
-    """Retuning the profile's value-net pooling invalidates LTLDoG-R's cached trials, not
-    Diffuser's, nor those of a method that names its own pooling."""
-    import dataclasses
-
-    from ltldog.experiments.ltl_table import trial_config
+def test_a_methods_guidance_follows_only_the_settings_it_uses():
+    """Retuning the profile's value-net pooling changes LTLDoG-R's guidance settings (and so its
+    trials' key), not Diffuser's, nor those of a method that names its own pooling; LTLDoG-S's
+    scale moves LTLDoG-S only."""
+    from ltldog.envs import maze2d
+    from ltldog.experiments.configs import config_hash
+    from ltldog.experiments.ltl_table import ltl_task
+    from ltldog.experiments.methods import guidance
 
     laptop = get_profile("laptop")
-    flat = dataclasses.replace(laptop, value_pool="flatten")
-    key = lambda p, m: trial_config(p, "umaze", m, "test", n_trials=2, shard=(0, 1), controller="C1", seed=0)  # noqa: E731
+    task = ltl_task(laptop, maze2d.make("umaze"))
+    key = lambda p, m: config_hash(guidance(m, p, task))  # noqa: E731
+    flat = laptop.override(value={"pool": "flatten"})
     assert key(laptop, "diffuser") == key(flat, "diffuser")
     assert key(laptop, "ltldog_r_meanpool") == key(flat, "ltldog_r_meanpool")
-    assert key(laptop, "ltldog_r") != key(flat, "ltldog_r")
-    assert key(laptop, "classifier") != key(flat, "classifier")
+    assert key(laptop, "ltldog_r") != key(flat, "ltldog_r") and key(laptop, "classifier") != key(flat, "classifier")
+    louder = laptop.override(posterior={"scale": 20.0})
+    assert key(laptop, "ltldog_s") != key(louder, "ltldog_s")
+    assert key(laptop, "ltldog_s_recompute") == key(louder, "ltldog_s_recompute")
+    assert key(laptop, "ltldog_r") == key(louder, "ltldog_r")
 
 
 def test_a_damaged_artifact_counts_as_missing(tmp_path, monkeypatch):

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 import torch
 
+from ltldog.data.windows import Normalizer
 from ltldog.envs import maze2d
 from ltldog.guidance import sample
 from ltldog.guidance.cbf import CBFGuide, Superellipse, barrier_values, square_barrier
@@ -20,7 +21,7 @@ def test_square_barrier_contains_its_square():
 
 
 def _guide(barriers):
-    return CBFGuide(barriers, low=np.array([-2.0, -2.0]), high=np.array([2.0, 2.0]), margin=0.0)
+    return CBFGuide(barriers, Normalizer(np.array([-2.0, -2.0]), np.array([2.0, 2.0])), margin=0.0)
 
 
 def test_filter_keeps_safe_points_safe_and_leaves_safe_moves_alone():
@@ -45,7 +46,7 @@ def test_filter_keeps_safe_points_safe_and_leaves_safe_moves_alone():
 def test_guided_samples_keep_every_free_waypoint_outside_the_blocks():
     torch.manual_seed(0)
     net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
-    diffusion = GaussianDiffusion(net, horizon=16, observation_dim=4, action_dim=2, n_timesteps=10).eval()
+    diffusion = GaussianDiffusion(net, knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10).eval()
     blocks = [square_barrier((0.0, 0.0), 0.4), Superellipse((1.2, -1.2), 0.3)]
     guide = _guide(blocks)
     cond = {0: torch.tensor([[-0.8, -0.8, 0.0, 0.0]] * 64), 15: torch.tensor([[0.8, 0.8, 0.0, 0.0]] * 64)}
@@ -82,9 +83,11 @@ def test_table_groups_by_extra_columns_after_the_tidy_ones():
     from ltldog.experiments.ltl_table import table
 
     trials = pd.DataFrame({"env": "large", "method": "m", "formulas": "avoid", "controller": ["C1"] * 4 + ["C2"] * 4,
-                           "formula": "f", "trial": [0, 0, 1, 1] * 2,
+                           "formula": "f", "trial": [0, 0, 1, 1] * 2, "seed": 3, "starts_seed": 5, "noise_seed": 6,
                            "rollout_sat": [True, False, True, True, False, False, True, False]})
     out = table(trials, by=("env", "method", "formulas", "controller"))
-    assert list(out.columns) == ["env", "method", "formulas", "metric", "mean", "std", "n_groups", "controller"]
+    assert list(out.columns) == ["env", "method", "formulas", "metric", "mean", "std", "n_groups", "seed",
+                                 "controller"]
+    assert (out["seed"] == 3).all()
     c1, c2 = out.set_index("controller")["mean"]["C1"], out.set_index("controller")["mean"]["C2"]
     assert (c1, c2) == (75.0, 25.0)

@@ -11,7 +11,7 @@ from ltldog.models.temporal import TemporalUnet
 def tiny(horizon=16, T=10, seed=0):
     torch.manual_seed(seed)
     net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
-    return GaussianDiffusion(net, horizon=horizon, observation_dim=4, action_dim=2, n_timesteps=T)
+    return GaussianDiffusion(net, knots=horizon, observation_dim=4, action_dim=2, n_diffusion_steps=T)
 
 
 def test_unet_shapes_and_the_authors_size():
@@ -59,10 +59,10 @@ def cond_for(batch, horizon, seed=0):
 def test_sampling_holds_start_and_goal_exactly(n_steps, eta):
     d = tiny()
     cond = cond_for(5, 16)
-    plans = sample(d, cond, n_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
+    plans = sample(d, cond, sampling_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
     assert plans.shape == (5, 16, 6)
     assert torch.equal(plans[:, 0, 2:], cond[0]) and torch.equal(plans[:, 15, 2:], cond[15])
-    again = sample(d, cond, n_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
+    again = sample(d, cond, sampling_steps=n_steps, eta=eta, generator=torch.Generator().manual_seed(1))
     assert torch.equal(plans, again)
 
 
@@ -123,7 +123,7 @@ class Echo(torch.nn.Module):
 def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
     from ltldog.guidance import ClassifierGuide, RegressorGuide
 
-    d = GaussianDiffusion(Echo(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+    d = GaussianDiffusion(Echo(), knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10)
     value = lambda x0: x0[:, 1:-1, 2].mean(1) - 0.3  # noqa: E731 (stay right on average)
     cond = {0: torch.full((32, 4), -0.5), 15: torch.full((32, 4), -0.5)}
     plain = sample(d, cond, generator=torch.Generator().manual_seed(3))
@@ -141,7 +141,7 @@ def test_regressor_guide_on_active_rows_matches_the_full_batch_loop():
     from ltldog.guidance import RegressorGuide
     from ltldog.models.diffusion import apply_conditioning
 
-    d = GaussianDiffusion(Echo(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+    d = GaussianDiffusion(Echo(), knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10)
     weight = torch.randn(16, 6, generator=torch.Generator().manual_seed(0))
     value = lambda x, t, rows: (x * weight).sum((1, 2)) * 0.1 + t * 0.01 - 0.2  # noqa: E731
     cond = {0: torch.randn(12, 4), 15: torch.randn(12, 4)}
@@ -192,10 +192,10 @@ def test_a_perfect_network_recovers_x0_under_each_parameterization(prediction):
             b = d.sqrt_one_minus_alphas_cumprod[t_][:, None, None]
             return {"x0": x0, "epsilon": noise, "v": a * noise - b * x0}[prediction]
 
-    d = GaussianDiffusion(Oracle(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10,
+    d = GaussianDiffusion(Oracle(), knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10,
                           prediction=prediction)
     x_t = d.q_sample(x0, t, noise)
     torch.testing.assert_close(d.predict_x0(x_t, t), x0, atol=1e-3, rtol=0)
     assert d.loss(x0, {}, generator=torch.Generator().manual_seed(0)) >= 0
     with pytest.raises(ValueError, match="prediction"):
-        GaussianDiffusion(Oracle(), horizon=16, observation_dim=4, action_dim=2, n_timesteps=10, prediction="y")
+        GaussianDiffusion(Oracle(), knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10, prediction="y")

@@ -1,6 +1,5 @@
 """Fault injection: every artifact kind truncated, zeroed or deleted, a writer killed, two
 builders at once. Each case ends in a clear error or in a rebuild equal to the original."""
-import dataclasses
 import json
 import os
 import signal
@@ -16,14 +15,16 @@ import torch
 
 from ltldog.experiments import artifacts
 from ltldog.integrity import DamagedArtifact, DamagedArtifactWarning, digest, record_path, verify
-from ltldog.experiments.ltl_table import formula_sets, maze_trials
-from ltldog.experiments.planner import ensure_model, load_model, planner_folder
+from ltldog.experiments.configs import FormulaSetConfig
+from ltldog.experiments.ltl_table import ltl_task, maze_trials
+from ltldog.experiments.planner import ensure_planner, load_planner, planner_folder
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.regressor import ensure_regressor, regressor_folder, saved_regressor
+from ltldog.experiments.run import Run
+from ltldog.experiments.value_model import ensure_value_model, saved_value_model, value_model_folder, value_model_spec
 from ltldog.envs import maze2d
 
-TINY = dataclasses.replace(get_profile("smoke"), dataset_steps={"umaze": 4000, "medium": 4000, "large": 4000},
-                           eval_formulas=5)
+TINY = get_profile("smoke").override(data={"steps": {"umaze": 4000, "medium": 4000, "large": 4000}},
+                                     evaluation={"formula_set": FormulaSetConfig(n=5)})
 FAULTS = ("truncate", "zero", "delete")
 
 
@@ -47,8 +48,8 @@ def store(tmp_path, monkeypatch):
     return tmp_path
 
 
-def formulas():
-    return formula_sets(TINY, maze2d.make("umaze"))["train"]
+def value_spec():
+    return value_model_spec(TINY, ltl_task(TINY, maze2d.make("umaze")))
 
 
 def damaged_copies(store) -> list:
@@ -81,7 +82,7 @@ def test_a_damaged_dataset_is_rebuilt_equal(store, fault):
 @pytest.fixture
 def planner(store):
     """(folder, config, EMA weights) of the tiny planner, built."""
-    ensure_model(TINY, "umaze", progress=False)
+    ensure_planner(TINY, "umaze", progress=False)
     folder, config = planner_folder(TINY, "umaze")
     return folder, config, torch.load(folder / "model.pt", weights_only=True)["ema"]
 
@@ -92,9 +93,9 @@ def test_a_damaged_planner_is_refused_when_read_and_rebuilt_when_ensured(planner
     damage(folder / "model.pt", fault)
     with pytest.raises(DamagedArtifact, match=r"model\.pt.*rebuild it with: python -m ltldog.experiments.build "
                                               r"planner:umaze --profile smoke"):
-        load_model(folder / "model.pt", config, rebuild="python -m ltldog.experiments.build planner:umaze "
-                                                        "--profile smoke")
-    rebuilt(fault, lambda: ensure_model(TINY, "umaze", progress=False))
+        load_planner(folder / "model.pt", identity=config,
+                     rebuild="python -m ltldog.experiments.build planner:umaze --profile smoke")
+    rebuilt(fault, lambda: ensure_planner(TINY, "umaze", progress=False))
     assert equal_states(torch.load(folder / "model.pt", weights_only=True)["ema"], original)
 
 
@@ -103,34 +104,34 @@ def test_a_damaged_training_checkpoint_restarts_the_run_and_blocks_no_other_conf
     folder, _, original = planner
     damage(folder / "train.pt", fault)
     (folder / "model.pt").unlink()
-    longer = dataclasses.replace(TINY, train_steps={**TINY.train_steps, "umaze": 30})
+    longer = TINY.override(planner_train={"steps": {**TINY.planner_train.steps, "umaze": 30}})
     # a sibling config, which would go on from this shorter run, finds it damaged and trains anew
-    rebuilt(fault, lambda: ensure_model(longer, "umaze", progress=False))
+    rebuilt(fault, lambda: ensure_planner(longer, "umaze", progress=False))
     assert (planner_folder(longer, "umaze")[0] / "model.pt").exists()
-    ensure_model(TINY, "umaze", progress=False)
+    ensure_planner(TINY, "umaze", progress=False)
     assert equal_states(torch.load(folder / "model.pt", weights_only=True)["ema"], original)
 
 
 @pytest.mark.parametrize("fault", FAULTS)
 def test_damaged_value_targets_and_value_model_are_rebuilt_equal(store, fault):
-    ensure_regressor(TINY, "umaze", formulas(), progress=False)
-    folder, _ = regressor_folder(TINY, "umaze", formulas())
+    ensure_value_model(value_spec(), progress=False)
+    folder, _ = value_model_folder(value_spec())
     original = torch.load(folder / "model.pt", weights_only=True)["ema"]
     (targets,) = (store / "value_targets").glob("*.npy")
     values = np.load(targets)
     damage(targets, fault)
     damage(folder / "model.pt", fault)
-    with pytest.raises(DamagedArtifact, match=r"regressor:umaze --profile smoke"):
-        saved_regressor(TINY, "umaze", formulas())
+    with pytest.raises(DamagedArtifact, match=r"regressor:umaze:meanmax --profile smoke"):
+        saved_value_model(value_spec())
     for name in ("model.pt", "train.pt"):  # retrain from scratch: the targets are read again
         (folder / name).unlink(missing_ok=True)
-    rebuilt(fault, lambda: ensure_regressor(TINY, "umaze", formulas(), progress=False))
+    rebuilt(fault, lambda: ensure_value_model(value_spec(), progress=False))
     np.testing.assert_array_equal(np.load(targets), values)
     assert equal_states(torch.load(folder / "model.pt", weights_only=True)["ema"], original)
 
 
 def _trials():
-    return maze_trials(TINY, "umaze", ["diffuser"], formulas=("train",), n_trials=1, progress=False)
+    return maze_trials(Run(TINY, progress=False), "umaze", ["diffuser"], formula_sets=("train",), n_trials=1)
 
 
 @pytest.mark.parametrize("fault", FAULTS + ("rows",))
@@ -152,19 +153,19 @@ def test_an_artifact_without_its_record_is_not_trusted(planner):
     record_path(folder / "model.pt").unlink()  # a write killed between record and rename, or an old file
     with pytest.raises(DamagedArtifact, match="no integrity record"):
         verify(folder / "model.pt")
-    rebuilt("truncate", lambda: ensure_model(TINY, "umaze", progress=False))
+    rebuilt("truncate", lambda: ensure_planner(TINY, "umaze", progress=False))
     verify(folder / "model.pt")
 
 
 SLOW_TRAIN = """
-import dataclasses, torch
+import torch
 torch.set_num_threads(1)
-from ltldog.experiments.planner import ensure_model
+from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
-p = get_profile("smoke")
-p = dataclasses.replace(p, dataset_steps={"umaze": 4000, "medium": 4000, "large": 4000}, eval_formulas=5,
-                        train_steps={"umaze": 400, "medium": 20, "large": 20}, checkpoint_every=5)
-ensure_model(p, "umaze", progress=False)
+p = get_profile("smoke").override(data={"steps": {"umaze": 4000, "medium": 4000, "large": 4000}},
+                                  planner_train={"steps": {"umaze": 400, "medium": 20, "large": 20},
+                                                 "checkpoint_every": 5})
+ensure_planner(p, "umaze", progress=False)
 """
 
 
@@ -174,7 +175,7 @@ def _spawn(store) -> subprocess.Popen:
 
 
 def test_a_killed_writer_leaves_a_run_that_resumes_to_the_same_model(store, tmp_path_factory):
-    slow = dataclasses.replace(TINY, train_steps={**TINY.train_steps, "umaze": 400}, checkpoint_every=5)
+    slow = TINY.override(planner_train={"steps": {**TINY.planner_train.steps, "umaze": 400}, "checkpoint_every": 5})
     folder, _ = planner_folder(slow, "umaze")
     writer = _spawn(store)
     deadline = time.time() + 300
@@ -199,10 +200,10 @@ def test_two_builders_at_once_both_succeed_with_one_sound_model(store):
     for b in builders:
         _, err = b.communicate(timeout=300)
         assert b.returncode == 0, err[-2000:]
-    slow = dataclasses.replace(TINY, train_steps={**TINY.train_steps, "umaze": 400}, checkpoint_every=5)
+    slow = TINY.override(planner_train={"steps": {**TINY.planner_train.steps, "umaze": 400}, "checkpoint_every": 5})
     folder, config = planner_folder(slow, "umaze")
     state = torch.load(folder / "model.pt", weights_only=True)
     assert len(state["losses"]) == 400  # one run of 400 steps, not two interleaved
     assert len(list((store / "models").iterdir())) == 1 and len(list((store / "minari" / "ltldog").iterdir())) == 1
     verify(folder / "model.pt")
-    load_model(folder / "model.pt", config)
+    load_planner(folder / "model.pt", identity=config)

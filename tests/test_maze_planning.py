@@ -2,26 +2,56 @@ import numpy as np
 import pytest
 import torch
 
-from ltldog.data.windows import LimitsNormalizer
+from ltldog.data.windows import MAZE2D_FIELDS, Normalizer
 from ltldog.envs import maze2d
-from ltldog.experiments.maze_planning import (
-    conditions, crosses_wall, formula_value, reaches_goal, satisfaction, world_plans,
-    world_positions)
+from ltldog.experiments.configs import SamplingConfig
+from ltldog.experiments.maze_planning import crosses_wall, reaches_goal, satisfaction
+from ltldog.experiments.planner import Planner
 from ltldog.ltl import parse
+from ltldog.models.diffusion import GaussianDiffusion
+from ltldog.models.temporal import TemporalUnet
 
 UMAZE = maze2d.make("umaze")
-NORM = LimitsNormalizer(np.array([-1, -1, -1.5, -1.5, -5, -5.0]), np.array([1, 1, 1.5, 1.5, 5, 5.0]))
+NORM = Normalizer(np.array([-1, -1, -1.5, -1.5, -5, -5.0]), np.array([1, 1, 1.5, 1.5, 5, 5.0]), MAZE2D_FIELDS)
+
+
+def tiny_planner(knots: int = 8, device: str = "cpu") -> Planner:
+    torch.manual_seed(0)
+    net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
+    diffusion = GaussianDiffusion(net, knots=knots, observation_dim=4, action_dim=2, n_diffusion_steps=10)
+    return Planner(diffusion, NORM, UMAZE, SamplingConfig(batch_size=3), device=device)
 
 
 def test_conditions_round_trip_to_world():
+    planner = tiny_planner()
     starts = np.array([[1.0, 1.0, 0.5, -0.5], [-1.0, -1.0, 0.0, 0.0]])
-    cond = conditions(NORM, starts, UMAZE.goal_xy, horizon=8)
+    cond = planner.conditions(starts)
     x = torch.zeros(2, 8, 6)
     x[:, 0, 2:], x[:, 7, 2:] = cond[0], cond[7]
-    w = world_plans(x, NORM)
+    w = planner.world(x)
     np.testing.assert_allclose(w[:, 0], starts, atol=1e-6)
     np.testing.assert_allclose(w[:, -1], np.tile(np.r_[UMAZE.goal_xy, 0, 0], (2, 1)), atol=1e-6)
-    np.testing.assert_allclose(world_positions(x, NORM).numpy(), w[..., :2], atol=1e-6)
+    np.testing.assert_allclose(planner.positions(x).numpy(), w[..., :2], atol=1e-6)
+
+
+def test_the_normaliser_maps_numpy_and_torch_alike_and_names_its_fields():
+    x = np.random.default_rng(0).uniform(-2, 2, size=(5, 6))
+    y = NORM.normalize(x)
+    np.testing.assert_allclose(NORM.normalize(torch.as_tensor(x)).numpy(), y)
+    np.testing.assert_allclose(NORM.unnormalize(y, clip=False), x)
+    np.testing.assert_allclose(NORM["position"].normalize(x[:, 2:4]), y[:, 2:4])
+    assert Normalizer.from_state_dict(NORM.state_dict()).fields == NORM.fields
+    with pytest.raises(KeyError, match="no field 'speed'"):
+        NORM["speed"]
+
+
+def test_plans_come_in_batches_and_repeat_with_the_seed():
+    planner = tiny_planner()
+    starts = np.tile([[-1.0, -1.0, 0.0, 0.0]], (7, 1))
+    a, b = planner.plan(starts, seed=3), planner.plan(starts, seed=3)
+    assert a.shape == (7, 8, 4)  # 3 + 3 + 1 rows
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, planner.plan(starts, seed=4))
 
 
 def test_wall_crossing_is_detected_between_knots():
@@ -41,10 +71,9 @@ def test_formula_value_and_satisfaction_agree_on_a_path():
     formulas = [parse("F (p5 & F p0)"), parse("!p3 U p0")]
     verdicts = satisfaction(UMAZE, np.repeat(path, 2, axis=0), formulas)
     assert verdicts["exact"].tolist() == [True, False] and verdicts["dtl"].tolist() == [True, False]
-    lo, hi = NORM.low[2:4], NORM.high[2:4]
     x0 = torch.zeros(2, 40, 6, dtype=torch.float64)
-    x0[..., 2:4] = torch.as_tensor(2 * (np.repeat(path, 2, axis=0) - lo) / (hi - lo) - 1)
-    values = formula_value(UMAZE, NORM, formulas)(x0)
+    x0[..., 2:4] = torch.as_tensor(NORM["position"].normalize(np.repeat(path, 2, axis=0)))
+    values = tiny_planner().formula_value(formulas)(x0)
     assert values[0] > 0 > values[1]
 
 
@@ -80,14 +109,13 @@ def test_execute_follows_a_plan_to_the_goal():
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_guided_planning_on_cuda_matches_cpu():
-    from ltldog.experiments.maze_planning import plan, posterior_guides, random_starts
-    from ltldog.models.diffusion import GaussianDiffusion
-    from ltldog.models.temporal import TemporalUnet
+    from ltldog.experiments.maze_planning import random_starts
+    from ltldog.experiments.methods import PosteriorGuidance, posterior_guides
 
-    torch.manual_seed(0)
-    net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
-    diffusion = GaussianDiffusion(net, horizon=16, observation_dim=4, action_dim=2, n_timesteps=10).eval()
     starts = random_starts(UMAZE, 4, seed=0)
-    guide = posterior_guides(UMAZE, NORM, [parse("F p0")] * 4)
-    runs = [plan(diffusion, NORM, UMAZE, starts, guide=guide, device=d) for d in ("cpu", "cuda")]
+    settings = PosteriorGuidance(10.0, 10, 2, False, "ltlf", False)
+    runs = []
+    for device in ("cpu", "cuda"):
+        planner = tiny_planner(16, device)
+        runs.append(planner.plan(starts, posterior_guides(planner, [parse("F p0")] * 4, settings), seed=0))
     assert np.isfinite(runs[1]).all() and runs[1].shape == runs[0].shape  # the two RNGs differ

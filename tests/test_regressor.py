@@ -63,7 +63,7 @@ def test_flatten_pooling_keeps_where_an_event_happens():
     from ltldog.models.regressor import TrajectoryEncoder
 
     torch.manual_seed(0)
-    enc = TrajectoryEncoder(transition_dim=6, dim=8, dim_mults=(1, 2), pool="flatten", horizon=60).eval()
+    enc = TrajectoryEncoder(transition_dim=6, dim=8, dim_mults=(1, 2), pool="flatten", knots=60).eval()
     assert enc.out_dim == 16 * 15  # 60 -> 30 -> 15 knots
     x, t = torch.zeros(2, 60, 6), torch.zeros(2, dtype=torch.long)
     x[0, 5:7, 2], x[1, 50:52, 2] = 5.0, 5.0

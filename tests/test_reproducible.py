@@ -8,14 +8,15 @@ import torch
 TRAIN_BOTH = """
 import sys, torch
 torch.set_num_threads(1)
-from ltldog.experiments.planner import planner_folder, ensure_model
+from ltldog.experiments.planner import planner_folder, ensure_planner
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.regressor import ensure_regressor
+from ltldog.experiments.value_model import Task, ensure_value_model, value_model_spec
 from ltldog.ltl import formula_set
 profile = get_profile("smoke")
-ensure_model(profile, "umaze", progress=False)
+ensure_planner(profile, "umaze", progress=False)
 formulas = formula_set("Until_1_2_1_1", ["p0", "p1", "p2", "p3", "p4", "p5"], 6, seed=0)
-torch.save(ensure_regressor(profile, "umaze", formulas, progress=False).state_dict(), sys.argv[1])
+spec = value_model_spec(profile, Task("umaze", "ltl", tuple(formulas)))
+torch.save(ensure_value_model(spec, progress=False).state_dict(), sys.argv[1])
 torch.save(torch.load(planner_folder(profile, "umaze")[0] / "model.pt", weights_only=True)["ema"], sys.argv[2])
 """
 

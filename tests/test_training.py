@@ -1,4 +1,5 @@
 """Training: determinism, resume after interruption, refusal of a mismatched checkpoint."""
+import numpy as np
 import pytest
 import torch
 
@@ -7,9 +8,10 @@ from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments.artifacts import ArtifactMismatch
 from ltldog.integrity import verified_file
-from ltldog.experiments.planner import ensure_model, load_model
+from ltldog.experiments.configs import TrainConfig
+from ltldog.experiments.planner import ensure_planner, load_planner
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.train import TrainConfig, diffusion_loss, shorter_run, train, window_batches
+from ltldog.experiments.train import diffusion_loss, shorter_run, train, window_batches
 from ltldog.models.diffusion import GaussianDiffusion
 from ltldog.models.temporal import TemporalUnet
 
@@ -17,17 +19,21 @@ from ltldog.models.temporal import TemporalUnet
 @pytest.fixture(scope="module")
 def dataset():
     maze = maze2d.make("umaze")
-    return WindowDataset(generate(maze, 5000, seed=0, progress=False), maze, horizon=16, stride=2)
+    return WindowDataset(generate(maze, 5000, seed=0, progress=False), maze, knots=16, stride=2)
 
 
-def run(dataset, config, path):
-    return train(fresh(), window_batches(dataset, 2), diffusion_loss, config, path, progress=False)
+def batches(dataset):
+    return window_batches(dataset, dataset.split()[0])
+
+
+def run(dataset, config, path, **kwargs):
+    return train(fresh(), batches(dataset), diffusion_loss, config, path, seed=0, progress=False, **kwargs)
 
 
 def fresh():
     torch.manual_seed(0)
     net = TemporalUnet(transition_dim=6, dim=8, dim_mults=(1, 2))
-    return GaussianDiffusion(net, horizon=16, observation_dim=4, action_dim=2, n_timesteps=10)
+    return GaussianDiffusion(net, knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10)
 
 
 CONFIG = TrainConfig(steps=24, batch_size=8, ema_every=2, ema_start=6, checkpoint_every=8)
@@ -53,18 +59,16 @@ def test_a_longer_run_goes_on_from_a_shorter_one(dataset, tmp_path):
     run(dataset, short, tmp_path / "short" / "train.pt")
     other = TrainConfig(**{**vars(CONFIG), "steps": 8, "lr": 1e-3})
     run(dataset, other, tmp_path / "other" / "train.pt")
-    meta = {"train": vars(CONFIG)}
-    found = shorter_run([tmp_path / "other", tmp_path / "short", tmp_path / "none"], meta, 24)
+    found = shorter_run([tmp_path / "other", tmp_path / "short", tmp_path / "none"], CONFIG, 0)
     assert found == tmp_path / "short" / "train.pt"
-    assert shorter_run([tmp_path / "short"], meta, 12) is None  # longer than asked
-    longer = train(fresh(), window_batches(dataset, 2), diffusion_loss, CONFIG,
-                   tmp_path / "long" / "train.pt", progress=False, extend=found)
+    assert shorter_run([tmp_path / "short"], TrainConfig(**{**vars(CONFIG), "steps": 12}), 0) is None  # longer
+    assert shorter_run([tmp_path / "short"], CONFIG, 1) is None  # another seed
+    longer = run(dataset, CONFIG, tmp_path / "long" / "train.pt", extend=found)
     assert longer["losses"] == whole["losses"]
     for key in whole["ema"]:
         torch.testing.assert_close(longer["ema"][key], whole["ema"][key])
     with pytest.raises(ArtifactMismatch, match="shorter run"):
-        train(fresh(), window_batches(dataset, 2), diffusion_loss, CONFIG, tmp_path / "x" / "train.pt",
-              progress=False, extend=tmp_path / "other" / "train.pt")
+        run(dataset, CONFIG, tmp_path / "x" / "train.pt", extend=tmp_path / "other" / "train.pt")
 
 
 def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):
@@ -76,15 +80,25 @@ def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):
 def test_ensure_model_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = get_profile("smoke")
-    diffusion, normalizer = ensure_model(profile, "umaze", progress=False)
-    assert diffusion.horizon == profile.knots("umaze") and not diffusion.training
+    planner = ensure_planner(profile, "umaze", progress=False)
+    assert planner.knots == profile.knots("umaze") and not planner.diffusion.training
     (model_pt,) = (tmp_path / "models").glob("*/model.pt")
     stamp = model_pt.stat().st_mtime_ns
-    ensure_model(profile, "umaze", progress=False)
+    ensure_planner(profile, "umaze", progress=False)
     assert model_pt.stat().st_mtime_ns == stamp  # reused, not retrained
-    wrong = {**torch.load(model_pt, weights_only=True)["config"], "dim": 16}
-    with pytest.raises(ArtifactMismatch, match="dim: 8 -> 16"):
-        load_model(model_pt, wrong)
+    stored = torch.load(model_pt, weights_only=True)["config"]
+    wrong = {**stored, "planner": {**stored["planner"], "dim": 16}}
+    with pytest.raises(ArtifactMismatch, match="'dim': 8.*'dim': 16"):
+        load_planner(model_pt, identity=wrong)
+
+
+def test_training_logs_a_held_out_loss_that_does_not_change_the_run(dataset, tmp_path):
+    held = window_batches(dataset, dataset.split()[1])
+    plain = run(dataset, CONFIG, tmp_path / "a.pt")
+    logged = run(dataset, TrainConfig(**{**vars(CONFIG), "eval_every": 8}), tmp_path / "b.pt", held_out=held)
+    assert [s for s, _ in logged["held_out_losses"]] == [8, 16, 24] and plain["held_out_losses"] == []
+    assert all(np.isfinite(v) for _, v in logged["held_out_losses"])
+    assert logged["losses"] == plain["losses"]  # its own generators: training is untouched
 
 
 def test_compile_is_asked_for_by_argument_or_environment(monkeypatch):

@@ -7,27 +7,28 @@ from ltldog.data.maze2d import generate
 from ltldog.data.windows import WindowDataset
 from ltldog.envs import maze2d
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.regressor import (
-    VALIDATION_PART, compute_targets, ensure_regressor, learned_guides, noisy_value_fn, validate,
-    window_subset)
+from ltldog.experiments.configs import LearnedGuidanceConfig, TargetRecipe
+from ltldog.experiments.value_model import (
+    Task, compute_targets, ensure_value_model, learned_guides, noisy_value_fn, validate, value_model_folder,
+    value_model_spec, window_subset)
 from ltldog.ltl import check, formula_set
 
 UMAZE = maze2d.make("umaze")
 PROPS = list(UMAZE.regions)
 
 
-def test_window_parts_are_disjoint_and_spread():
+def test_window_subsets_are_spread_over_their_part():
     windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, 32, 4)
-    train = window_subset(windows, 100, (0.0, 0.9))
-    held = window_subset(windows, 100, (0.9, 1.0))
-    assert len(train) == 100 and len(held) == 100 and train.max() < held.min()
+    train_part, held_part = windows.split()
+    train, held = window_subset(train_part, 100), window_subset(held_part, 100)
+    assert len(train) == 100 and len(held) == min(100, len(held_part)) and train.max() < held.min()
     assert held.max() == len(windows) - 1 and train.min() == 0
 
 
 def test_targets_match_the_exact_checker_in_sign():
     windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, 32, 4)
     formulas = formula_set("Until_1_2_1_1", PROPS, 12, seed=0)
-    index = window_subset(windows, 300)
+    index = window_subset(np.arange(len(windows)), 300)
     targets = compute_targets(windows, UMAZE, formulas, index, progress=False)
     assert targets.shape == (len(index), 12)
     xy = windows.normalizer.unnormalize(windows.batch(index))[..., 2:4]
@@ -39,15 +40,19 @@ def test_targets_match_the_exact_checker_in_sign():
 
 
 @pytest.mark.parametrize("kind", ["regressor", "classifier"])
-def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkeypatch):
+def test_ensure_value_model_trains_once_and_feeds_the_guide(kind, tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = get_profile("smoke")
     formulas = formula_set("Until_1_2_1_1", PROPS, 6, seed=0)
-    model = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
-    (folder,) = (tmp_path / "regressors").iterdir()
+    spec = value_model_spec(profile, Task("umaze", "ltl", tuple(formulas)), kind)
+    model = ensure_value_model(spec, progress=False)
+    (folder,) = (tmp_path / "value_models").iterdir()
+    assert folder == value_model_folder(spec)[0]
     assert (folder / "model.pt").exists() and len(list((tmp_path / "value_targets").glob("*.npy"))) == 1
+    held = torch.load(folder / "model.pt", weights_only=True)["held_out_losses"]
+    assert [s for s, _ in held] == [10] and np.isfinite(held[0][1])  # smoke: 10 steps, evaluated every 10
     stamp = (folder / "model.pt").stat().st_mtime_ns
-    again = ensure_regressor(profile, "umaze", formulas, kind=kind, progress=False)
+    again = ensure_value_model(spec, progress=False)
     assert (folder / "model.pt").stat().st_mtime_ns == stamp
     for a, b in zip(model.state_dict().values(), again.state_dict().values()):
         torch.testing.assert_close(a, b)
@@ -57,9 +62,9 @@ def test_ensure_regressor_trains_once_and_feeds_the_guide(kind, tmp_path, monkey
     y = value(x, torch.full((10,), 3), torch.arange(10))
     (grad,) = torch.autograd.grad(y.sum(), x)
     assert y.shape == (10,) and torch.isfinite(grad).all()
-    guide = learned_guides(model, UMAZE, rows)(np.arange(10))
+    guide = learned_guides(model, UMAZE, rows, LearnedGuidanceConfig())(np.arange(10))
     windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, profile.knots("umaze"), 4)
-    report = validate(model, windows, UMAZE, formulas, window_subset(windows, 20, VALIDATION_PART), [0, 5])
+    report = validate(model, windows, UMAZE, formulas, window_subset(windows.split()[1], 20), [0, 5])
     assert [r["t"] for r in report] == [0, 5] and all(0 <= r["sign_accuracy"] <= 1 for r in report)
     assert all(r["n"] == 20 * 6 for r in report) and (("mse" in report[0]) == (kind == "regressor"))
     assert type(guide).__name__ == ("ClassifierGuide" if kind == "classifier" else "RegressorGuide")
@@ -69,8 +74,9 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
     """Train a small value model on random walks to predict a toy value of the clean walk
     (its mean x between the endpoints, minus 0.3) from the noisy walk, then guide with it a
     sampler whose denoiser returns its input: the true value of the plans rises."""
-    from ltldog.experiments.regressor import ValueModel
-    from ltldog.experiments.train import TrainConfig, train
+    from ltldog.experiments.configs import TrainConfig
+    from ltldog.experiments.train import train
+    from ltldog.experiments.value_model import ValueModel
     from ltldog.guidance import RegressorGuide, sample
     from ltldog.ltl import batch_graphs, parse, vocabulary
     from ltldog.models.diffusion import GaussianDiffusion
@@ -81,7 +87,7 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
     graph = batch_graphs([parse("F p0")], ["p0"])
     torch.manual_seed(0)
     net = ValueNet(transition_dim=6, n_formula_features=len(vocabulary(["p0"])), dim=8, dim_mults=(1, 2))
-    model = ValueModel(net, n_timesteps=T)
+    model = ValueModel(net, n_diffusion_steps=T)
 
     def draw(rng, size):
         walk = np.cumsum(rng.normal(0, 0.15, (size, H, 6)), 1) + rng.uniform(-1, 0.6, (size, 1, 6))
@@ -90,10 +96,10 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
 
     state = train(model, draw, lambda m, b, g: m.loss(b, g),
                   TrainConfig(steps=200, batch_size=64, lr=2e-3, ema_start=10**9, checkpoint_every=10**9),
-                  tmp_path / "train.pt", progress=False)
+                  tmp_path / "train.pt", seed=0, progress=False)
     model.load_state_dict(state["model"])
     embedding = net.formula(graph).detach().expand(32, -1)
-    diffusion = GaussianDiffusion(Echo(), horizon=H, observation_dim=4, action_dim=2, n_timesteps=T)
+    diffusion = GaussianDiffusion(Echo(), knots=H, observation_dim=4, action_dim=2, n_diffusion_steps=T)
     cond = {0: torch.full((32, 4), -0.5), H - 1: torch.full((32, 4), -0.5)}
     plain = sample(diffusion, cond, generator=torch.Generator().manual_seed(3))
     guide = RegressorGuide(lambda x, t, rows: model.net(x, t, embedding[rows]), scale=1.0, t_stopgrad=0)
@@ -113,10 +119,23 @@ class Echo(torch.nn.Module):
 def test_regressor_and_classifier_share_their_targets(tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = get_profile("smoke")
-    formulas = formula_set("Until_1_2_1_1", PROPS, 4, seed=1)
-    ensure_regressor(profile, "umaze", formulas, kind="regressor", progress=False)
+    task = Task("umaze", "ltl", tuple(formula_set("Until_1_2_1_1", PROPS, 4, seed=1)))
+    ensure_value_model(value_model_spec(profile, task, "regressor"), progress=False)
     (targets,) = (tmp_path / "value_targets").glob("*.npy")
     stamp = targets.stat().st_mtime_ns
-    ensure_regressor(profile, "umaze", formulas, kind="classifier", progress=False)
+    ensure_value_model(value_model_spec(profile, task, "classifier"), progress=False)
     assert [p.name for p in (tmp_path / "value_targets").glob("*.npy")] == [targets.name]
     assert targets.stat().st_mtime_ns == stamp
+
+
+def test_the_target_recipe_is_in_the_key_and_in_the_computation():
+    profile = get_profile("smoke")
+    task = Task("umaze", "ltl", tuple(formula_set("Until_1_2_1_1", PROPS, 3, seed=1)))
+    warm = profile.override(value={"targets": TargetRecipe(temperature=0.5)})
+    a, b = value_model_spec(profile, task), value_model_spec(warm, task)
+    assert value_model_folder(a)[0] != value_model_folder(b)[0]
+    windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, 16, 4)
+    index = np.arange(0, len(windows), 97)
+    cold = compute_targets(windows, UMAZE, task.train_formulas, index, a.targets.recipe, progress=False)
+    soft = compute_targets(windows, UMAZE, task.train_formulas, index, b.targets.recipe, progress=False)
+    assert not np.allclose(cold, soft)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from ltldog.data.maze2d import generate
-from ltldog.data.windows import LimitsNormalizer, WindowDataset, goal_region_paths
+from ltldog.data.windows import Normalizer, WindowDataset, goal_region_paths
 from ltldog.envs import maze2d
 
 
@@ -14,11 +14,11 @@ def data():
 
 def test_normalizer_round_trip_and_range():
     x = np.random.default_rng(0).normal(size=(500, 6)) * [1, 2, 3, 4, 5, 6]
-    norm = LimitsNormalizer.fit(x)
+    norm = Normalizer.fit(x)
     y = norm.normalize(x)
     assert y.min() == pytest.approx(-1) and y.max() == pytest.approx(1)
     np.testing.assert_allclose(norm.unnormalize(y), x)
-    again = LimitsNormalizer.from_state_dict(norm.state_dict())
+    again = Normalizer.from_state_dict(norm.state_dict())
     np.testing.assert_allclose(again.normalize(x), y)
     assert norm.unnormalize(np.full(6, 5.0)) == pytest.approx(norm.high)  # clipped first
 
@@ -35,7 +35,7 @@ def test_paths_end_where_the_agent_leaves_the_goal_region(data):
 @pytest.mark.parametrize("stride", [1, 3])
 def test_windows_stay_inside_one_path(data, stride):
     maze, stream = data
-    ds = WindowDataset(stream, maze, horizon=32, stride=stride)
+    ds = WindowDataset(stream, maze, knots=32, stride=stride)
     item = ds[len(ds) // 2]
     assert item["trajectory"].shape == (32, 6)
     assert np.abs(item["trajectory"]).max() <= 1.0 + 1e-6
@@ -51,7 +51,19 @@ def test_windows_stay_inside_one_path(data, stride):
     np.testing.assert_allclose(raw[1, 2:], stream.observations[s + stride], atol=1e-5)
 
 
+def test_the_held_out_windows_lie_in_other_paths(data):
+    maze, stream = data
+    ds = WindowDataset(stream, maze, knots=16, stride=2)
+    train, held = ds.split(0.2)
+    assert len(train) and len(held) and len(train) + len(held) == len(ds)
+    assert ds.path_of[train].max() < ds.path_of[held].min()  # whole paths: no step is shared
+    share = (ds.path_of[-1] + 1 - ds.path_of[held].min()) / (ds.path_of[-1] + 1)
+    assert share == pytest.approx(0.2, abs=0.1)
+    with pytest.raises(ValueError, match="held_out"):
+        ds.split(1.0)
+
+
 def test_too_short_stream_is_a_clear_error(data):
     maze, stream = data
     with pytest.raises(ValueError, match="generate a longer stream"):
-        WindowDataset(stream, maze, horizon=100_000)
+        WindowDataset(stream, maze, knots=100_000)

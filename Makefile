@@ -50,7 +50,7 @@ bench-data: $(STAMP)
 
 # The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
 pusht-demos: $(STAMP)
-	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht demos --n 206
+	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build demos --n 206
 
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.

@@ -19,7 +19,8 @@ import time
 import numpy as np
 import torch
 
-from ltldog.experiments.planner import build_diffusion, model_config, train_config
+from ltldog.experiments.configs import for_maze
+from ltldog.experiments.planner import build_diffusion
 from ltldog.experiments.profiles import get_profile
 from ltldog.guidance import PosteriorGuide, sample, timesteps
 
@@ -30,12 +31,12 @@ def _sync(device: str) -> None:
 
 
 def train_rate(profile, maze: str, n: int, device: str = "cpu") -> float:
-    config = model_config(profile, maze, 0)
-    tc = train_config(profile, maze, 0)
+    config = profile.planner_for(maze)
+    tc = for_maze(profile.planner_train, maze)
     d = build_diffusion(config).to(device)
     opt = torch.optim.Adam(d.parameters(), lr=tc.lr)
-    x0 = torch.rand(tc.batch_size, config["knots"], 6, device=device) * 2 - 1
-    cond = {0: x0[:, 0, 2:], config["knots"] - 1: x0[:, -1, 2:]}
+    x0 = torch.rand(tc.batch_size, config.knots, 6, device=device) * 2 - 1
+    cond = {0: x0[:, 0, 2:], config.knots - 1: x0[:, -1, 2:]}
     for i in range(n + 2):
         if i == 2:
             _sync(device)
@@ -53,18 +54,18 @@ def train_rate(profile, maze: str, n: int, device: str = "cpu") -> float:
 def sample_seconds(profile, maze: str, batch: int, guided: bool, reverse_steps: int,
                    device: str = "cpu") -> float:
     """Seconds for a full reverse pass, extrapolated from `reverse_steps` timed steps."""
-    config = model_config(profile, maze, 0)
+    config = profile.planner_for(maze)
     d = build_diffusion(config).to(device).eval()
-    cond = {0: torch.zeros(batch, 4, device=device), config["knots"] - 1: torch.zeros(batch, 4, device=device)}
+    cond = {0: torch.zeros(batch, 4, device=device), config.knots - 1: torch.zeros(batch, 4, device=device)}
     never = lambda x0, rows: x0[:, :, 2].mean(1) - 10.0  # noqa: E731 (never positive: worst case)
     guide = PosteriorGuide(never, scale=1e-3, t_stopgrad=0) if guided else None
-    sample(d, cond, guide, n_steps=1)  # warm-up (CUDA kernels, allocator)
+    sample(d, cond, guide, sampling_steps=1)  # warm-up (CUDA kernels, allocator)
     _sync(device)
     start = time.perf_counter()
-    sample(d, cond, guide, n_steps=reverse_steps)  # a few evenly spaced steps, same cost each
+    sample(d, cond, guide, sampling_steps=reverse_steps)  # a few evenly spaced steps, same cost each
     _sync(device)
     per_step = (time.perf_counter() - start) / reverse_steps
-    return per_step * len(timesteps(d.n_diffusion_steps, profile.sampling_steps))
+    return per_step * len(timesteps(d.n_diffusion_steps, profile.sampling.sampling_steps))
 
 
 def main() -> None:
@@ -87,14 +88,15 @@ def main() -> None:
     for name in args.profiles:
         p = get_profile(name)
         for maze in args.mazes:
-            config = model_config(p, maze, 0)
+            config = p.planner_for(maze)
+            tc = for_maze(p.planner_train, maze)
             params = sum(x.numel() for x in build_diffusion(config).parameters())
             rate = train_rate(p, maze, args.train_steps, args.device)
-            n_rev = len(timesteps(p.n_diffusion_steps, p.sampling_steps))
+            n_rev = len(timesteps(config.n_diffusion_steps, p.sampling.sampling_steps))
             plain = sample_seconds(p, maze, args.batch, False, args.reverse_steps, args.device)
             guided = sample_seconds(p, maze, args.batch, True, args.reverse_steps, args.device)
-            row = (f"| {name} | {maze} | {config['knots']} | {params / 1e6:.2f}M | "
-                   f"{p.batch_size}x{p.grad_accum} | {p.bf16} | {rate:.2f} | {n_rev} | "
+            row = (f"| {name} | {maze} | {config.knots} | {params / 1e6:.2f}M | "
+                   f"{tc.batch_size}x{tc.grad_accum} | {tc.bf16} | {rate:.2f} | {n_rev} | "
                    f"{args.batch / plain:.1f} | {args.batch / guided:.2f} |")
             if args.single:
                 one = sample_seconds(p, maze, 1, False, args.reverse_steps, args.device)

@@ -16,16 +16,16 @@ import numpy as np
 from ltldog.envs import maze2d
 from ltldog.envs.control import rollout
 from ltldog.experiments import maze_planning as mp
-from ltldog.experiments.planner import ensure_model
+from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 20
 name = sys.argv[2] if len(sys.argv) > 2 else "umaze"
 P = get_profile("laptop")
 maze = maze2d.make(name)
-diffusion, normalizer = ensure_model(P, name, 0, progress=False)
-plans = mp.plan(diffusion, normalizer, maze, mp.random_starts(maze, n, seed=4242), n_steps=P.sampling_steps, seed=0)
-raw = mp.upsample_plans(plans, P.stride)
+planner = ensure_planner(P, name, 0, progress=False)
+plans = planner.plan(mp.random_starts(maze, n, seed=4242), seed=0)
+raw = mp.upsample_plans(plans, planner.stride)
 variants = {"C1, raw-step waypoints (tables)": (raw, "C1", {}),
             "C2, raw-step waypoints (tables)": (raw, "C2", {}),
             "C2, knots as waypoints": (plans, "C2", {}),

@@ -24,21 +24,22 @@ def _one(maze: str, steps: int, compile: bool, threads: int, out) -> None:
     import torch
 
     torch.set_num_threads(threads)
-    from ltldog.data.windows import ACTION_DIM, WindowDataset
+    from ltldog.data.windows import WindowDataset
     from ltldog.envs import maze2d
     from ltldog.experiments.artifacts import ensure_dataset
-    from ltldog.experiments.planner import build_diffusion, model_config, train_config
+    from ltldog.experiments.configs import for_maze
+    from ltldog.experiments.planner import build_diffusion
     from ltldog.experiments.profiles import get_profile
     from ltldog.experiments.train import diffusion_loss, train, window_batches
 
     profile = get_profile("laptop")
-    windows = WindowDataset(ensure_dataset(profile, maze, 0, progress=False), maze2d.make(maze),
-                            profile.knots(maze), profile.stride)
-    config = train_config(profile, maze, 0)
-    config = type(config)(**{**vars(config), "steps": steps})
+    planner = profile.planner_for(maze)
+    windows = WindowDataset(ensure_dataset(profile, maze, 0, progress=False), maze2d.make(maze), planner.knots,
+                            planner.stride)
+    config = type(profile.planner_train)(**{**vars(for_maze(profile.planner_train, maze)), "steps": steps})
     with tempfile.TemporaryDirectory() as tmp:
-        state = train(build_diffusion(model_config(profile, maze, 0)), window_batches(windows, ACTION_DIM),
-                      diffusion_loss, config, Path(tmp) / "train.pt", progress=False, compile=compile)
+        state = train(build_diffusion(planner), window_batches(windows, windows.split()[0]), diffusion_loss, config,
+                      Path(tmp) / "train.pt", seed=0, progress=False, compile=compile)
     out.put((state["first_step_seconds"], state["warm_steps_per_second"]))
 
 

@@ -10,7 +10,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from ltldog.data.pusht import solve
+from ltldog.data.pusht_expert import solve
 
 
 def run(seed):

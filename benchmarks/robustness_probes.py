@@ -5,7 +5,7 @@
 Each probe runs in a fresh artifact folder on the smoke profile and prints one table row
 (probe, outcome). `--code DIR` puts another checkout's `ltldog` first on the path (e.g. a
 `git worktree` of an older commit), so the same probes show the before and after of a change;
-written against the public API that both sides share. Results: docs/reliability.md.
+written against the public API of the experiment layer since its typed-config refactor. Results: docs/reliability.md.
 """
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ PROBES: dict[str, str] = {
     "two cold smoke planner trainings, same config and seed (max weight difference)": """
         import subprocess, sys, torch, os
         code = ("import torch; torch.set_num_threads(1);"
-                "from ltldog.experiments.planner import ensure_model, planner_folder;"
+                "from ltldog.experiments.planner import ensure_planner, planner_folder;"
                 "from ltldog.experiments.profiles import get_profile;"
-                "p = get_profile('smoke'); ensure_model(p, 'umaze', progress=False);"
+                "p = get_profile('smoke'); ensure_planner(p, 'umaze', progress=False);"
                 "print(planner_folder(p, 'umaze')[0] / 'model.pt')")
         paths = []
         for k in range(2):
@@ -36,31 +36,30 @@ PROBES: dict[str, str] = {
         a, b = (torch.load(p, weights_only=True)["ema"] for p in paths)
         print(f"max |a - b| = {max(float((a[k] - b[k]).abs().max()) for k in a):.3g}")
     """,
-    "model.pt cut to half, then `build planner:umaze` and `ensure_model`": """
+    "model.pt cut to half, then `build planner:umaze` and `ensure_planner`": """
         import subprocess, sys
-        from ltldog.experiments.planner import ensure_model, planner_folder
+        from ltldog.experiments.planner import ensure_planner, planner_folder
         from ltldog.experiments.profiles import get_profile
         p = get_profile("smoke")
-        ensure_model(p, "umaze", progress=False)
+        ensure_planner(p, "umaze", progress=False)
         path = planner_folder(p, "umaze")[0] / "model.pt"
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
         out = subprocess.run([sys.executable, "-m", "ltldog.experiments.build", "planner:umaze", "--profile", "smoke",
                               "--workers", "1"], capture_output=True, text=True)
         print("build:", (out.stdout.strip().splitlines() or ["?"])[-1], end="; ")
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-        ensure_model(p, "umaze", progress=False)
-        print("ensure_model: loaded a sound model")
+        ensure_planner(p, "umaze", progress=False)
+        print("ensure_planner: loaded a sound model")
     """,
     "train.pt of one config truncated, then training a longer config of the same maze": """
-        import dataclasses
-        from ltldog.experiments.planner import ensure_model, planner_folder
+        from ltldog.experiments.planner import ensure_planner, planner_folder
         from ltldog.experiments.profiles import get_profile
         p = get_profile("smoke")
-        ensure_model(p, "umaze", progress=False)
+        ensure_planner(p, "umaze", progress=False)
         folder = planner_folder(p, "umaze")[0]
         (folder / "train.pt").write_bytes((folder / "train.pt").read_bytes()[:1000])
-        longer = dataclasses.replace(p, train_steps={**p.train_steps, "umaze": 40})
-        ensure_model(longer, "umaze", progress=False)
+        longer = p.override(planner_train={"steps": {**p.planner_train.steps, "umaze": 40}})
+        ensure_planner(longer, "umaze", progress=False)
         print("the longer config trained")
     """,
     "Minari dataset file cut to half, then `ensure_dataset`": """
@@ -75,24 +74,25 @@ PROBES: dict[str, str] = {
     """,
     "value targets cut to half, then training the classifier that shares them": """
         import os, pathlib
-        from ltldog.experiments.ltl_table import formula_sets
+        from ltldog.experiments.ltl_table import ltl_task
         from ltldog.experiments.profiles import get_profile
-        from ltldog.experiments.regressor import ensure_regressor
+        from ltldog.experiments.value_model import ensure_value_model, value_model_spec
         from ltldog.envs import maze2d
         p = get_profile("smoke")
-        train = formula_sets(p, maze2d.make("umaze"))["train"]
-        ensure_regressor(p, "umaze", train, progress=False)
+        task = ltl_task(p, maze2d.make("umaze"))
+        ensure_value_model(value_model_spec(p, task), progress=False)
         (t,) = (pathlib.Path(os.environ["LTLDOG_ARTIFACTS"]) / "value_targets").glob("*.npy")
         t.write_bytes(t.read_bytes()[: t.stat().st_size // 2])
-        ensure_regressor(p, "umaze", train, kind="classifier", progress=False)
+        ensure_value_model(value_model_spec(p, task, "classifier"), progress=False)
         print("classifier trained")
     """,
     "trials CSV cut short, then the table read again": """
         from ltldog.experiments.ltl_table import maze_trials, table
         from ltldog.experiments.profiles import get_profile
+        from ltldog.experiments.run import Run
         import os, pathlib
         p = get_profile("smoke")
-        run = lambda: maze_trials(p, "umaze", ["diffuser"], formulas=("train",), progress=False)
+        run = lambda: maze_trials(Run(p, progress=False), "umaze", ["diffuser"], formula_sets=("train",))
         shape = lambda t: (len(t), int(table(t)["n_groups"].iloc[0]))  # (trial rows, groups)
         before = shape(run())
         (path,) = (pathlib.Path(os.environ["LTLDOG_ARTIFACTS"]) / "trials").glob("*.csv")

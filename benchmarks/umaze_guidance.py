@@ -5,21 +5,22 @@ sampling + rollout time. One JSON row per method (mean +- std over the trial gro
 
     OMP_NUM_THREADS=2 python benchmarks/umaze_guidance.py TRIALS METHOD[:SCALE] [...]
     e.g. ... 10 diffuser ltldog_s ltldog_s_recompute:20 ltldog_s_dtl
-Methods are those of ltldog.experiments.ltl_table.METHODS; SCALE overrides the profile's.
+Methods are those of ltldog.experiments.methods.METHODS; SCALE overrides the profile's.
 """
-import dataclasses, json, sys, time
+import json, sys, time
 import torch
 from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.run import Run
 
 P = get_profile("laptop")
 n_trials = int(sys.argv[1])
 for spec in sys.argv[2:]:
     method, _, scale = spec.partition(":")
-    profile = P if not scale else dataclasses.replace(
-        P, guide_scale=float(scale), guide_scale_recompute=float(scale), regressor_guide_scale=float(scale))
+    profile = P if not scale else P.override(posterior={"scale": float(scale), "scale_recompute": float(scale)},
+                                             learned={"scale": float(scale)})
     tic = time.perf_counter()
-    trials = maze_trials(profile, "umaze", [method], n_trials=n_trials, progress=False)
+    trials = maze_trials(Run(profile, progress=False), "umaze", [method], n_trials=n_trials)
     seconds = time.perf_counter() - tic
     rows = table(trials.assign(formulas="all"))
     print(json.dumps({"method": method, "scale": scale or "profile", "n_plans": len(trials),

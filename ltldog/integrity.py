@@ -1,9 +1,8 @@
 """Integrity records: every artifact carries its size and SHA-256, checked on every read.
 
-A file artifact `X` is written through `verified_file(X)`: the data goes to a temporary
-sibling, its record `X.check.json` ({"size", "sha256"}) is written atomically, then the data
-is renamed onto `X`. A folder artifact (a Minari dataset) holds `checksums.json`, one record
-per file, written before the folder is renamed into place. Writers and readers of one
+Every artifact is written through `verified_file(X)`: the data goes to a temporary sibling;
+a file's record `X.check.json` ({"size", "sha256"}) is written atomically, a folder's (a
+Minari dataset) `checksums.json` holds one record per file; then the data is renamed onto `X`. Writers and readers of one
 artifact hold its build lock (`artifacts.build_lock`), so a reader never sees a record and
 data from two different writes.
 
@@ -65,17 +64,24 @@ def _write_json(path: Path, data: dict) -> None:
 
 @contextlib.contextmanager
 def verified_file(final: Path) -> Iterator[Path]:
-    """Yield a temporary sibling of `final` to write; on success record its size and hash,
+    """The one atomic writer: yield a temporary sibling of `final` to write, as a file or as a
+    folder; on success record it (a file: `final.check.json`; a folder: its `checksums.json`),
     then rename it onto `final`. On failure nothing is left behind."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.with_name(f".{final.name}.tmp-{uuid.uuid4().hex[:8]}")
     try:
         yield tmp
-        _write_json(record_path(final), digest(tmp))
+        if tmp.is_dir():
+            record_folder(tmp)
+        else:
+            _write_json(record_path(final), digest(tmp))
         os.replace(tmp, final)
     finally:
-        tmp.unlink(missing_ok=True)
+        if tmp.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            tmp.unlink(missing_ok=True)
 
 
 def _compare(path: Path, recorded: dict, rebuild: str | None) -> None:

@@ -33,17 +33,17 @@ from ltldog.experiments.parameters import check_parameters
 check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
 
 # %%
-import dataclasses
-
 import matplotlib.pyplot as plt
 import pandas as pd
 
 from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import cells, save_figure
+from ltldog.experiments.run import Run
+from ltldog.paths import RESULTS
 
 P = get_profile(profile)
-base = P.horizon["umaze"]
+base = P.planner.horizon_steps["umaze"]
 horizons = horizons or [base // 2, base, base * 3 // 2]
 
 # %% [markdown]
@@ -53,13 +53,14 @@ horizons = horizons or [base // 2, base, base * 3 // 2]
 # %%
 frames = []
 for horizon in horizons:
-    at = dataclasses.replace(P, horizon={**P.horizon, "umaze": horizon})
-    trials = maze_trials(at, "umaze", methods, seed=seed, device=device, n_trials=n_trials)
+    at = P.override(planner={"horizon_steps": {**P.planner.horizon_steps, "umaze": horizon}})
+    trials = maze_trials(Run(at, seed=seed, device=device), "umaze", methods, n_trials=n_trials)
     frames.append(table(trials.assign(formulas="all")).assign(horizon=horizon))
 result = pd.concat(frames, ignore_index=True)
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"fig_horizon_{profile}.csv", index=False)
-result.pivot_table(index=["method", "horizon"], columns="metric", values="mean").round(1)
+cells(result, ["method", "horizon"], ["metric"],
+      order=["planning_sat", "rollout_sat", "planning_sat_dtl", "rollout_sat_dtl", "reward", "wall_cross"])
 
 # %% [markdown]
 # ## The figure
@@ -80,15 +81,12 @@ axes[0].set_ylabel("satisfaction (%)")
 axes[1].legend()
 fig.suptitle(f"U-Maze, {profile} profile", fontsize=10)
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"fig_horizon_{profile}.{ext}", dpi=120)
+save_figure(fig, f"fig_horizon_{profile}")
 
 # %% [markdown]
 # ## Reading the figure
 # The paper's claim (a longer horizon satisfies more formulas) is what to check; its figure
-# has no printed values to compare with. At `laptop` (README) satisfaction grows with the
-# horizon for all three methods in planning and in rollout. Two laptop effects sit beside
-# it: at H = 128 the plans are too short to go round the U (37% of Diffuser's cross a wall),
-# and at H = 384 a plan reaches the goal only after the 300-step episode has ended, so the
-# unconstrained reward falls to about 0 although the paths are valid.
+# has no printed values to compare with; the cells above are ours. Two effects sit beside it
+# at the short and the long end: plans too short to go round the U cross a wall
+# (`wall_cross`), and a plan longer than the 300-step episode reaches the goal only after the
+# episode has ended, so the unconstrained reward falls although the paths are valid.

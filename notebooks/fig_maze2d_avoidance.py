@@ -34,18 +34,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ltldog.experiments import maze_planning as mp
-from ltldog.experiments.avoid_table import AVOID_FORMULA, avoid_plans, cbf_guide
-from ltldog.experiments.planner import ensure_model
+from ltldog.experiments.avoid_table import AVOID_FORMULA, avoid_planner, avoid_plans
+from ltldog.experiments.methods import cbf_guide
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.regressor import task_maze
+from ltldog.experiments.report import save_figure
+from ltldog.experiments.run import Run
 from ltldog.ltl import parse
-from ltldog.paths import FIGURES
 from ltldog.plots import draw_maze
 
-P = get_profile(profile)
-maze = task_maze("large", "avoid")
-_, normalizer = ensure_model(P, "large", seed)
-barriers = cbf_guide(maze, normalizer).barriers
+run = Run(get_profile(profile), seed=seed, progress=False)
+planner = avoid_planner(run)
+barriers = cbf_guide(planner, run.profile.cbf).barriers
 
 # %%
 methods = {"Diffuser": "diffuser", "SafeDiffuser": "safediffuser", "LTLDoG-S": "ltldog_s", "LTLDoG-R": "ltldog_r",
@@ -54,9 +53,10 @@ fig, axes = plt.subplots(2, 3, figsize=(21, 10))
 axes[-1, -1].axis("off")
 theta = np.linspace(0, 2 * np.pi, 200)
 for ax, (title, method) in zip(axes.ravel(), methods.items()):
-    plans = avoid_plans(P, method, n_plans, seed=seed, progress=False)
-    ok = mp.satisfaction(maze, plans, [parse(AVOID_FORMULA)] * n_plans)["exact"]
-    draw_maze(maze, plans, ax=ax, regions={}, avoid=True, title=f"{title}: {ok.sum()}/{n_plans} avoid the blocks")
+    plans = avoid_plans(run, method, n_plans)
+    ok = mp.satisfaction(planner.maze, plans, [parse(AVOID_FORMULA)] * n_plans)["exact"]
+    draw_maze(planner.maze, plans, ax=ax, regions={}, avoid=True,
+              title=f"{title}: {ok.sum()}/{n_plans} avoid the blocks")
     for b in barriers:
         r = b.half_width * (np.abs(np.cos(theta)) ** b.power + np.abs(np.sin(theta)) ** b.power) ** (-1 / b.power)
         ax.plot(b.centre[0] + r * np.cos(theta), b.centre[1] + r * np.sin(theta), "r--", lw=0.8)
@@ -64,6 +64,4 @@ for ax, (title, method) in zip(axes.ravel(), methods.items()):
         ax.plot(plan[:, 0], plan[:, 1], ".", ms=2, color="k", alpha=0.5)  # the knots: jumps show
 fig.suptitle(f"$\\varphi$ = {AVOID_FORMULA} ({profile})")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"fig_maze2d_avoidance_{profile}.{ext}", dpi=120)
+save_figure(fig, f"fig_maze2d_avoidance_{profile}")

@@ -33,36 +33,33 @@ import matplotlib.pyplot as plt
 
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
-from ltldog.experiments.planner import ensure_model
+from ltldog.experiments import seeds
+from ltldog.experiments.ltl_table import ltl_task
+from ltldog.experiments.methods import guidance, method_guides
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.report import save_figure
+from ltldog.experiments.run import Run
 from ltldog.ltl import parse
-from ltldog.paths import FIGURES
 from ltldog.plots import draw_maze
 
-P = get_profile(profile)
+run = Run(get_profile(profile), seed=seed)
 phi = parse(formula)
+methods = {"Diffuser": "diffuser", "LTLDoG-S": "ltldog_s", "LTLDoG-S, recompute": "ltldog_s_recompute"}
 
 # %%
 fig, axes = plt.subplots(3, 3, figsize=(16, 13), gridspec_kw={"width_ratios": [5, 8, 12]})
 for col, name in enumerate(maze2d.NAMES):
-    maze = maze2d.make(name)
-    diffusion, normalizer = ensure_model(P, name, seed)
-    starts = mp.random_starts(maze, n_plans, seed=seed + 3)
-    guides = {"Diffuser": None,
-              "LTLDoG-S": mp.posterior_guides(maze, normalizer, [phi] * n_plans, scale=P.guide_scale,
-                                              n_guide_steps=P.guide_steps, t_stopgrad=P.guide_t_stopgrad),
-              "LTLDoG-S, recompute": mp.posterior_guides(
-                  maze, normalizer, [phi] * n_plans, scale=P.guide_scale_recompute, recompute=True,
-                  n_guide_steps=P.guide_steps, t_stopgrad=P.guide_t_stopgrad)}
-    for row, (method, guide) in enumerate(guides.items()):
-        plans = mp.plan(diffusion, normalizer, maze, starts, guide=guide, n_steps=P.sampling_steps, seed=seed)
-        ok = mp.satisfaction(maze, plans, [phi] * n_plans)["exact"]
+    planner = run.planner(name)
+    starts = mp.random_starts(planner.maze, n_plans, seed=seeds.stream(seed, "figure", "fig_maze2d_ltl", "starts", name))
+    for row, (title, method) in enumerate(methods.items()):
+        settings = guidance(method, run.profile, ltl_task(run.profile, planner.maze, seed), seed)
+        guide, _ = method_guides(settings, planner, [phi] * n_plans)
+        plans = planner.plan(starts, guide, seed=seeds.stream(seed, "figure", "fig_maze2d_ltl", "noise", name))
+        ok = mp.satisfaction(planner.maze, plans, [phi] * n_plans)["exact"]
         ax = axes[row, col]
-        draw_maze(maze, plans[ok], ax=ax, title=f"{method}, {name}: {ok.sum()}/{n_plans} satisfy")
+        draw_maze(planner.maze, plans[ok], ax=ax, title=f"{title}, {name}: {ok.sum()}/{n_plans} satisfy")
         for plan in plans[~ok]:
             ax.plot(plan[:, 0], plan[:, 1], "--", lw=1.2, alpha=0.8)
 fig.suptitle(f"$\\varphi$ = {formula} ({profile})")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"fig_maze2d_ltl_{profile}.{ext}", dpi=120)
+save_figure(fig, f"fig_maze2d_ltl_{profile}")

@@ -36,9 +36,10 @@ import matplotlib.pyplot as plt
 
 from ltldog.data.maze2d import sample_episodes
 from ltldog.envs import maze2d
+from ltldog.experiments import seeds
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES
+from ltldog.experiments.report import save_figure
 from ltldog.plots import draw_maze
 
 P = get_profile(profile)
@@ -57,9 +58,9 @@ for name, stream in streams.items():
 # %%
 fig, axes = plt.subplots(1, 4, figsize=(19, 4.6), gridspec_kw={"width_ratios": [5, 8, 12, 12]})
 for ax, name in zip(axes, maze2d.NAMES):
-    draw_maze(maze2d.make(name), sample_episodes(streams[name], n_trajectories, seed), ax=ax)
+    shown = sample_episodes(streams[name], n_trajectories, seeds.stream(seed, "figure", "fig_maze2d_world", name))
+    draw_maze(maze2d.make(name), shown, ax=ax)
 draw_maze(maze2d.make("large"), regions={}, avoid=True, ax=axes[3],
           title="Maze2d large: avoidance blocks (Table I)")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-fig.savefig(FIGURES / f"maze2d_world_{profile}.png", dpi=120)
+save_figure(fig, f"maze2d_world_{profile}", formats=("png",))

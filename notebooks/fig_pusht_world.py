@@ -36,7 +36,8 @@ import pandas as pd
 
 from ltldog.data.pusht import episodes, load_demos
 from ltldog.envs import pusht
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import save_figure
+from ltldog.paths import RESULTS
 from ltldog.plots import draw_pusht, pusht_strip
 
 demos = load_demos()
@@ -55,7 +56,7 @@ visits = np.array([(pusht.label(e["state"][:, :2]).numpy() > 0).any(0) for e in 
 summary = pd.DataFrame({"env": "pusht", "method": "expert", "formulas": "-",
                         "metric": ["episode_length"] + [f"enters_{p}" for p in pusht.REGIONS],
                         "mean": [lengths.mean(), *(100 * visits.mean(0))],
-                        "std": [lengths.std(), *(100 * visits.std(0))], "n_groups": len(eps)})
+                        "std": [lengths.std(), *(100 * visits.std(0))], "n_groups": len(eps), "seed": seed})
 RESULTS.mkdir(exist_ok=True)
 summary.to_csv(RESULTS / f"pusht_demos_{profile}.csv", index=False)
 summary
@@ -66,12 +67,11 @@ draw_pusht(eps[seed]["state"][0], ax=axes[0], title="regions, goal (green) and a
 axes[1].hist2d(demos["state"][:, 0], demos["state"][:, 1], bins=64, range=[[0, 512], [0, 512]], cmap="Blues")
 draw_pusht(eps[seed]["state"][-1], ax=axes[1], title="agent positions over all demonstrations")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-fig.savefig(FIGURES / f"pusht_world_{profile}.png", dpi=150)
+save_figure(fig, f"pusht_world_{profile}", formats=("png",), dpi=150)
 
 # %% [markdown]
 # ## One demonstration
 
 # %%
 strip = pusht_strip(eps[seed]["state"], n_frames, title=f"expert demonstration {seed}")
-strip.savefig(FIGURES / f"pusht_demo_{profile}.png", dpi=150)
+save_figure(strip, f"pusht_demo_{profile}", formats=("png",), dpi=150)

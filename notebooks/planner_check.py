@@ -38,15 +38,18 @@ import pandas as pd
 
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
+from ltldog.experiments import seeds
 from ltldog.experiments.ltl_table import maze_trials
 from ltldog.experiments.ltl_table import table as table_rows
-from ltldog.experiments.planner import ensure_model
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.report import save_figure
+from ltldog.experiments.run import Run
 from ltldog.experiments.trials import group_rows, trial_metrics
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.paths import RESULTS
 
-P = get_profile(profile)
-n_starts, n_formulas, n_trials = P.eval_starts, P.eval_formulas, n_trials or P.eval_trials
+run = Run(get_profile(profile), seed=seed)
+sizes = run.profile.evaluation
+n_starts, n_formulas, n_trials = sizes.starts, sizes.formula_set.n, n_trials or sizes.trials
 rows = []
 
 # %% [markdown]
@@ -54,14 +57,13 @@ rows = []
 
 # %%
 for name in maze2d.NAMES:
-    maze = maze2d.make(name)
-    diffusion, normalizer = ensure_model(P, name, seed)
-    starts = mp.random_starts(maze, n_starts, seed=seed + 1)
+    planner = run.planner(name)
+    starts = mp.random_starts(planner.maze, n_starts, seed=seeds.stream(seed, "starts", "unguided", name))
     tic = time.perf_counter()
-    plans = mp.plan(diffusion, normalizer, maze, starts, n_steps=P.sampling_steps, seed=seed)
+    plans = planner.plan(starts, seed=seeds.stream(seed, "noise", "unguided", name))
     seconds = time.perf_counter() - tic
-    metrics = trial_metrics(maze, plans, None, controller=None)
-    rows += group_rows(metrics, np.zeros(len(plans)), env=name, method="diffuser", formulas="-")
+    metrics = trial_metrics(planner.maze, plans, None, controller=None)
+    rows += group_rows(metrics, np.zeros(len(plans)), env=name, method="diffuser", formulas="-", seed=seed)
     print(f"{name}: goal {100 * metrics['goal_reached'].mean():.0f}%, "
           f"wall {100 * metrics['wall_cross'].mean():.0f}%, {seconds:.1f} s")
 
@@ -70,7 +72,7 @@ for name in maze2d.NAMES:
 #
 # Beside the faithful LTLDoG-S (the gradient through the denoiser, re-added up to 10 times),
 # two of this project's variants: `recompute` (the gradient recomputed before every repeat,
-# at the profile's `guide_scale_recompute`) and `refine` (LTLDoG-S, then 30 Adam steps on
+# at the profile's `posterior.scale_recompute`) and `refine` (LTLDoG-S, then 30 Adam steps on
 # the positions of the plans that still fail, under a step-length penalty; see
 # `ltldog.guidance.refine`). The trials are those of Table III (same cache), train and
 # held-out formulas together.
@@ -78,7 +80,7 @@ for name in maze2d.NAMES:
 # %%
 methods = ["diffuser", "ltldog_s", "ltldog_s_recompute", "ltldog_s_refine"]
 tic = time.perf_counter()
-trials = maze_trials(P, "umaze", methods, seed=seed, n_trials=n_trials)
+trials = maze_trials(run, "umaze", methods, n_trials=n_trials)
 print(f"{len(trials)} plans and rollouts in {time.perf_counter() - tic:.0f} s (cached ones are free)")
 rows += table_rows(trials.assign(formulas="all")).to_dict("records")
 
@@ -94,5 +96,4 @@ ax = part.pivot_table(index="method", columns="metric", values="mean").plot.bar(
 ax.set_ylabel("% of plans")
 ax.set_title(f"U-Maze, {n_formulas} formulas x {n_trials} trials ({profile})")
 plt.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-plt.savefig(FIGURES / f"planner_check_{profile}.png", dpi=120)
+save_figure(ax.figure, f"planner_check_{profile}", formats=("png",))

@@ -38,31 +38,30 @@ check_parameters(globals())  # a mistyped papermill parameter or an unknown prof
 
 # %%
 import matplotlib.pyplot as plt
-import pandas as pd
 
 from ltldog.experiments.avoid_table import avoid_trials
 from ltldog.experiments.ltl_table import table
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import cells, compare, save_figure
+from ltldog.experiments.run import Run
+from ltldog.paths import RESULTS
 
-P = get_profile(profile)
-n_groups, group_size = n_groups or P.avoid_groups, group_size or P.avoid_group_size
+run = Run(get_profile(profile), seed=seed, device=device)
+sizes = run.profile.evaluation
+n_groups, group_size = n_groups or sizes.avoid_groups, group_size or sizes.avoid_group_size
 
 # %% [markdown]
 # ## Trials
-# Every method plans the same random starts (none inside a block); every plan is rolled
-# out with C1 and C2 (Table IX reads the same cached trials).
+# Every method plans the same random starts (none inside a block) with the same noise; every
+# plan is rolled out with C1 and C2 (Table IX reads the same cached trials).
 
 # %%
-trials = avoid_trials(P, methods, n_groups=n_groups, group_size=group_size, seed=seed,
-                      device=device)
+trials = avoid_trials(run, methods, n_groups=n_groups, group_size=group_size)
 result = table(trials[trials.controller == "C1"], by=("env", "method", "formulas", "controller"))
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table1_{profile}.csv", index=False)
-cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
-order = ["planning_sat", "rollout_sat", "reward", "wall_cross", "goal_reached"]
-cell.pivot_table(index="method", columns="metric", values="value", aggfunc="first").reindex(
-    index=methods, columns=order)
+cells(result, ["method"], ["metric"], order=["planning_sat", "rollout_sat", "reward", "wall_cross", "goal_reached"],
+      rows=methods)
 
 # %% [markdown]
 # ## Beside the paper
@@ -70,13 +69,7 @@ cell.pivot_table(index="method", columns="metric", values="value", aggfunc="firs
 # the exact and DTL readings agree up to the DTL's strictness at a region's edge).
 
 # %%
-PAPER = {"diffuser": (9.5, 11.0, 142.2), "safediffuser": (99.4, 12.3, 135.8),
-         "ltldog_s": (99.0, 73.0, 97.3), "ltldog_r": (98.8, 92.0, 127.1)}
-paper = pd.DataFrame([dict(method=m, metric=k, paper=v) for m, values in PAPER.items()
-                      for k, v in zip(["planning_sat", "rollout_sat", "reward"], values)])
-compare = result.merge(paper, on=["method", "metric"])
-compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
-compare.pivot_table(index="method", columns="metric", values=["ours", "paper", "difference"]).round(1)
+compare(result, "I", index=["method"])
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.4))
@@ -86,43 +79,23 @@ shown.pivot_table(index="method", columns="metric", values="mean").reindex(metho
 ax.set_ylabel("% of trials")
 ax.set_title(f"Maze2d-Large avoidance ({profile}, {n_groups} x {group_size} trials, C1)")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"table1_{profile}.{ext}", dpi=120)
+save_figure(fig, f"table1_{profile}")
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# At `laptop` (2 groups of 100; results/table1_laptop.csv) the cells more than 10 points from
-# the paper, and why:
-# - **Diffuser** plans satisfy the formula more often (21.5 vs 9.5) and earn less reward
-#   (90 vs 142): the laptop Large planner cuts through walls in 98% of its plans (README,
-#   issue 4), so its paths skip blocks that a maze-bound path would cross, and controller C1
-#   stalls at the walls on the way to the goal. The blocks are also this project's choice.
-#   The same holds for every method's reward (C1: 64-90 here against the paper's 97-142).
-# - **SafeDiffuser** rollouts satisfy more (41 vs 12.3): it keeps every waypoint outside the
-#   barriers; its 6% planning failures are waypoints pushed past p_R beyond the right wall and
-#   clipped back into the block when un-normalised; rollouts fail where a plan jumps across a
-#   block between knots. Our barriers (superellipses through the squares' corners) may be
-#   wider than the authors', which would keep rollouts further from the blocks.
-# - **LTLDoG-S** rollouts (51.5 vs 73.0) and reward (64 vs 97): guided plans leave the data
-#   manifold (all of them cross a wall), and C1 cannot follow them.
-# - **LTLDoG-R** (78.0 planning vs 98.8, 56.5 rollout vs 92.0): its value net pools the
-#   trajectory features by mean and max side by side (the profile's `value_pool`; the
-#   authors flatten the last feature map, available as `value_pool="flatten"`), since
-#   `G !p` is violated by one brief visit that a mean over time dilutes. Rollout is above
-#   SafeDiffuser's 41.0, the paper's ordering; the shortfall against the paper comes from
-#   the planner through walls (above) and from guidance at the authors' scale 50 that reaches
-#   the goal in only 67.5% of plans.
-# - **LTLDoG-R, mean-pooled value net** (`ltldog_r_meanpool`, the ablation; the project's
-#   default before): the same algorithm, scale and training data; held-out sign accuracy at
-#   t = 0 93.3% against mean+max's 96.9% (benchmarks/value_pooling.py avoid), planning 37.5 and
-#   rollout 43.5, no clear lead over SafeDiffuser. On other starts scale 200 / 1000 reach
-#   72 / 84% planning satisfaction with it but the goal in only 46 / 22% of plans
-#   (benchmarks/avoid_sweep.py).
-# - **LTLDoG-R, the authors' value net** (`ltldog_r_flatten`: the last feature map flattened
-#   instead of pooled, as the authors' Maze2d `ValueClassifier`; 1.03M parameters at laptop
-#   against 0.57M): planning 56.0, rollout 38.0, goal reached in 39.5% of plans. On held-out
-#   windows its sign accuracy at t = 0 is 90.1% (mean+max 96.9%, mean 93.3%) and its MSE
-#   0.084 (0.038, 0.061; benchmarks/value_pooling.py avoid 2 mean meanmax flatten): with
-#   6,000 steps the larger head, tied to positions in the plan, learns the avoidance value
-#   worse than a pooled one. At the paper's 125k steps this may differ.
+# Read the cells above against the paper's. The causes of the gaps, method by method:
+# - **Diffuser**: a planner that cuts through walls (`wall_cross`) skips blocks that a
+#   maze-bound path would cross, so it can satisfy the formula more often than the paper's and
+#   earn less reward, since controller C1 stalls at the walls on the way to the goal. The same
+#   planner limits every method's reward. The blocks are also this project's choice.
+# - **SafeDiffuser** keeps every waypoint outside the barriers; its planning failures are
+#   waypoints pushed past p_R beyond the right wall and clipped back into the block when
+#   un-normalised; rollouts fail where a plan jumps across a block between knots. Our barriers
+#   (superellipses through the squares' corners) may be wider than the authors'.
+# - **LTLDoG-S**: guided plans leave the data manifold (they cross walls), and C1 cannot follow them.
+# - **LTLDoG-R**: its value net pools the trajectory features by mean and max side by side
+#   (the profile's `value.pool`; the authors flatten the last feature map, `ltldog_r_flatten`),
+#   since `G !p` is violated by one brief visit that a mean over time dilutes
+#   (`ltldog_r_meanpool`; held-out sign accuracies of the three nets in
+#   benchmarks/value_pooling.py). Guidance at the authors' scale 50 trades goal reaching for
+#   satisfaction (`goal_reached`; larger scales in benchmarks/avoid_sweep.py).

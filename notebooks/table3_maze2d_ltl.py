@@ -46,22 +46,25 @@ import pandas as pd
 
 from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import cells, compare, save_figure
+from ltldog.experiments.run import Run
+from ltldog.paths import RESULTS
 
-P = get_profile(profile)
+run = Run(get_profile(profile), seed=seed, device=device)
 if pooling_ablation and "ltldog_r_meanpool" not in methods:
     methods = methods + ["ltldog_r_meanpool"]
 
 # %% [markdown]
 # ## Trials
-# Every method plans the same starts (U-Maze: re-drawn outside the proposition corridor, as
-# the authors do). Plans, rollouts and checks are cached per maze, method, formula set and
-# shard, so an interrupted run resumes and `make table3 SHARDS=n -jn` spreads the formulas
-# over n processes, whose shards this notebook then merges.
+# Every method plans the same starts with the same noise (U-Maze: starts re-drawn outside the
+# proposition corridor, as the authors do); the training and held-out formula sets, and each
+# shard, draw their own starts. Plans, rollouts and checks are cached per maze, method, formula
+# set and shard, so an interrupted run resumes and `make table3 SHARDS=n -jn` spreads the
+# formulas over n processes, whose shards this notebook then merges.
 
 # %%
 shards = range(n_shards) if shard is None else [shard]
-trials = pd.concat([maze_trials(P, name, methods, seed=seed, n_trials=n_trials, shard=(k, n_shards), device=device)
+trials = pd.concat([maze_trials(run, name, methods, n_trials=n_trials, shard=(k, n_shards))
                     for name in mazes for k in shards], ignore_index=True)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)
@@ -73,35 +76,16 @@ result.to_csv(RESULTS / f"table3_{profile}{suffix}.csv", index=False)
 # Mean ± std over groups, percent (reward: summed per episode).
 
 # %%
-cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
 order = ["planning_sat", "rollout_sat", "planning_sat_dtl", "rollout_sat_dtl", "reward", "wall_cross"]
-cell.pivot_table(index=["env", "method"], columns=["formulas", "metric"], values="value",
-                 aggfunc="first").reindex(columns=order, level=1)
+cells(result, ["env", "method"], ["formulas", "metric"], order=order)
 
 # %% [markdown]
 # ## Beside the paper
-# The paper's Table III (paper.tex, `table:maze2d_ltl`), planning and rollout satisfaction
-# and reward, against ours under the authors' DTL reading.
+# The paper's Table III (`ltldog/experiments/paper_tables.csv`), planning and rollout
+# satisfaction and reward, against ours under the authors' DTL reading.
 
 # %%
-PAPER = {  # (env, method, formulas): (planning, rollout, reward)
-    ("umaze", "diffuser", "train"): (31.1, 31.0, 33.5), ("umaze", "diffuser", "test"): (33.9, 34.1, 35.6),
-    ("umaze", "ltldog_s", "train"): (83.8, 57.6, 31.3), ("umaze", "ltldog_s", "test"): (82.7, 56.6, 32.8),
-    ("umaze", "ltldog_r", "train"): (56.3, 51.3, 31.5), ("umaze", "ltldog_r", "test"): (57.7, 52.1, 32.3),
-    ("medium", "diffuser", "train"): (15.0, 13.4, 84.8), ("medium", "diffuser", "test"): (11.6, 10.1, 84.8),
-    ("medium", "ltldog_s", "train"): (77.9, 31.8, 53.1), ("medium", "ltldog_s", "test"): (68.4, 28.7, 50.5),
-    ("medium", "ltldog_r", "train"): (51.8, 39.5, 57.3), ("medium", "ltldog_r", "test"): (43.3, 30.6, 57.7),
-    ("large", "diffuser", "train"): (13.5, 12.8, 76.3), ("large", "diffuser", "test"): (11.6, 11.5, 77.8),
-    ("large", "ltldog_s", "train"): (73.8, 32.6, 42.3), ("large", "ltldog_s", "test"): (66.6, 24.9, 40.9),
-    ("large", "ltldog_r", "train"): (66.9, 47.4, 54.6), ("large", "ltldog_r", "test"): (57.5, 39.0, 54.5),
-}
-paper = pd.DataFrame([dict(env=e, method=m, formulas=f, metric=metric, paper=v)
-                      for (e, m, f), values in PAPER.items()
-                      for metric, v in zip(["planning_sat_dtl", "rollout_sat_dtl", "reward"], values)])
-compare = result.merge(paper, on=["env", "method", "formulas", "metric"])
-compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
-compare.pivot_table(index=["env", "method", "formulas"], columns="metric",
-                    values=["ours", "paper", "difference"]).round(1)
+compare(result, "III", metrics={"planning_sat": "planning_sat_dtl", "rollout_sat": "rollout_sat_dtl"})
 
 # %%
 fig, axes = plt.subplots(1, len(mazes), figsize=(5 * len(mazes), 3.6), squeeze=False)
@@ -113,31 +97,28 @@ for ax, name in zip(axes[0], mazes):
     ax.set_ylabel("% of trials")
 axes[0][-1].legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"table3_{profile}{suffix}.{ext}", dpi=120)
+save_figure(fig, f"table3_{profile}{suffix}")
+
+# %% [markdown]
+# The cells the discussion below reads, planning satisfaction under both readings and wall crossing:
+
+# %%
+cells(result[result.metric.isin(["planning_sat", "planning_sat_dtl", "wall_cross"])], ["env", "method"],
+      ["formulas", "metric"])
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# At `laptop` (2 groups; results/table3_laptop.csv, from a cold `make table3` on a fresh
-# clone) U-Maze comes close to the paper under its DTL reading for Diffuser (28 / 25 against
-# 31 / 34, train / held out) and for LTLDoG-R on training formulas (48 against 56; held out
-# 35 against 58), while LTLDoG-S reaches 64 / 51 against the paper's 84 / 83; under the exact
-# checker LTLDoG-S is at 88 / 84. On Medium and Large, DTL planning satisfaction: Diffuser
-# 4-20 against the paper's 12-15 is close, but LTLDoG-S (24-45 against 67-78) and LTLDoG-R
-# (16-38 against 43-67) are far below, because the laptop planners there are under-trained:
-# even unguided, about half (Medium) and 99% (Large) of their plans cut through walls, so the
-# guidance starts from plans that ignore the maze. The project's LTLDoG-S variant (gradient
-# recomputed per repeat) reaches 83-93% exact planning satisfaction in every maze; its
-# rollouts show the cost of the weak planners too. LTLDoG-R's value net pools its trajectory
-# features by mean and max (the profile's `value_pool`; the authors flatten the last feature
-# map). The mean-pooled ablation (`pooling_ablation=True`, `make table3 POOLING_ABLATION=1`;
-# on Table I's avoidance task it plans at 37.5 against mean+max's 78.0) was within 7 points
-# of mean+max under the exact checker in every cell of an earlier run of this table (README):
-# on these Until formulas the guided plans cross walls as often either way, and feasibility,
-# not the pooling, limits it. The causes, in order of weight:
+# Read the printed cells above against the comparison with the paper. Diffuser's DTL planning
+# satisfaction is the baseline every method starts from; LTLDoG-S and LTLDoG-R raise it on
+# training and held-out formulas alike; the project's LTLDoG-S variant (gradient recomputed per
+# repeat) is the strongest under the exact checker. Where `wall_cross` is high (the `laptop`
+# Medium and Large planners), guidance starts from plans that ignore the maze, and the
+# satisfaction it buys does not survive the rollout. LTLDoG-R's value net pools its trajectory
+# features by mean and max (the profile's `value.pool`; the authors flatten the last feature
+# map); `pooling_ablation=True` (`make table3 POOLING_ABLATION=1`) adds the mean-pooled net.
+# The causes of the remaining gaps, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
-#   plans with 64 diffusion steps for a few thousand steps instead of 125k (README), so
+#   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.
 # - **Formula sets.** Ours are re-sampled with the same sampler (`Until_1_2_1_1`, 200 over
 #   p0..p5, seeded); the authors' exact 200 formulas differ, and the share that is trivial

@@ -31,34 +31,27 @@ check_parameters(globals())  # a mistyped papermill parameter or an unknown prof
 
 # %%
 import matplotlib.pyplot as plt
-import pandas as pd
 
 from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import cells, compare, save_figure
+from ltldog.experiments.run import Run
+from ltldog.paths import RESULTS
 
-P = get_profile(profile)
-trials = maze_trials(P, "umaze", methods, seed=seed, device=device, n_trials=n_trials)
+run = Run(get_profile(profile), seed=seed, device=device)
+trials = maze_trials(run, "umaze", methods, n_trials=n_trials)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table6_{profile}.csv", index=False)
-cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
 order = ["planning_sat", "rollout_sat", "planning_sat_dtl", "rollout_sat_dtl", "reward", "wall_cross"]
-cell.pivot_table(index=["method", "formulas"], columns="metric", values="value", aggfunc="first").reindex(
-    columns=order)
+cells(result, ["method", "formulas"], ["metric"], order=order)
 
 # %% [markdown]
 # ## Beside the paper (the authors' DTL reading)
 
 # %%
-PAPER = {("diffuser", "train"): (31.1, 31.0, 32.5), ("diffuser", "test"): (33.9, 34.1, 35.6),
-         ("classifier", "train"): (41.1, 40.6, 33.9), ("classifier", "test"): (40.0, 41.8, 35.3),
-         ("ltldog_r", "train"): (56.3, 51.3, 31.5), ("ltldog_r", "test"): (57.7, 52.1, 32.3)}
-paper = pd.DataFrame([dict(method=m, formulas=f, metric=k, paper=v) for (m, f), values in PAPER.items()
-                      for k, v in zip(["planning_sat_dtl", "rollout_sat_dtl", "reward"], values)])
-compare = result.merge(paper, on=["method", "formulas", "metric"])
-compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
-compare.pivot_table(index=["method", "formulas"], columns="metric", values=["ours", "paper", "difference"]).round(1)
+compare(result, "VI", metrics={"planning_sat": "planning_sat_dtl", "rollout_sat": "rollout_sat_dtl"},
+        index=["method", "formulas"])
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.4))
@@ -68,9 +61,7 @@ ax.set_ylabel("% of trials (DTL reading)")
 ax.set_title(f"U-Maze: classifier vs regressor guidance ({profile})")
 ax.legend(fontsize=7)
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"table6_{profile}.{ext}", dpi=120)
+save_figure(fig, f"table6_{profile}")
 
 # %% [markdown]
 # ## Where we differ from the paper, and why

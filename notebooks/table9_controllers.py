@@ -33,36 +33,27 @@ check_parameters(globals())  # a mistyped papermill parameter or an unknown prof
 
 # %%
 import matplotlib.pyplot as plt
-import pandas as pd
 
 from ltldog.experiments.avoid_table import avoid_trials
 from ltldog.experiments.ltl_table import table
 from ltldog.experiments.profiles import get_profile
-from ltldog.paths import FIGURES, RESULTS
+from ltldog.experiments.report import cells, compare, save_figure
+from ltldog.experiments.run import Run
+from ltldog.paths import RESULTS
 
-P = get_profile(profile)
-trials = avoid_trials(P, methods, n_groups=n_groups or P.avoid_groups, group_size=group_size or P.avoid_group_size,
-                      seed=seed, device=device)
+run = Run(get_profile(profile), seed=seed, device=device)
+trials = avoid_trials(run, methods, n_groups=n_groups, group_size=group_size)
 result = table(trials, by=("env", "method", "formulas", "controller"))
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table9_{profile}.csv", index=False)
-cell = result.assign(value=result["mean"].map("{:.1f}".format) + " ± " + result["std"].map("{:.1f}".format))
-cell.pivot_table(index="method", columns=["metric", "controller"], values="value", aggfunc="first").reindex(
-    index=methods)[["planning_sat", "rollout_sat", "reward"]]
+cells(result[result.metric.isin(["planning_sat", "rollout_sat", "reward"])], ["method"], ["metric", "controller"],
+      rows=methods)
 
 # %% [markdown]
 # ## Beside the paper
 
 # %%
-PAPER = {  # method: (planning, rollout C1, rollout C2, reward C1, reward C2)
-    "diffuser": (9.5, 11.0, 15.0, 142.2, 92.1), "safediffuser": (99.4, 12.3, 14.2, 135.8, 131.9),
-    "ltldog_s": (99.0, 73.0, 90.6, 97.3, 36.2), "ltldog_r": (98.8, 92.0, 99.6, 127.1, 76.4)}
-keys = [("planning_sat", "C1"), ("rollout_sat", "C1"), ("rollout_sat", "C2"), ("reward", "C1"), ("reward", "C2")]
-paper = pd.DataFrame([dict(method=m, metric=k, controller=c, paper=v) for m, values in PAPER.items()
-                      for (k, c), v in zip(keys, values)])
-compare = result.merge(paper, on=["method", "metric", "controller"])
-compare = compare.assign(ours=compare["mean"].round(1), difference=(compare["mean"] - compare["paper"]).round(1))
-compare.pivot_table(index="method", columns=["metric", "controller"], values=["ours", "paper", "difference"]).round(1)
+compare(result, "IX", index=["method"])
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
@@ -71,19 +62,14 @@ for ax, metric in zip(axes, ["rollout_sat", "reward"]):
     part.pivot_table(index="method", columns="controller", values="mean").reindex(methods).plot.bar(ax=ax, rot=15)
     ax.set_title(f"{metric} ({profile})")
 fig.tight_layout()
-FIGURES.mkdir(exist_ok=True)
-for ext in ("png", "pdf"):
-    fig.savefig(FIGURES / f"table9_{profile}.{ext}", dpi=120)
+save_figure(fig, f"table9_{profile}")
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# C2 raises rollout satisfaction for every method, as in the paper (LTLDoG-S 91 vs 52,
-# LTLDoG-R 88.5 vs 56.5 at `laptop`; the mean-pooled ablation 76 vs 44), but its reward is near
-# 0 for every method (the paper: 36-132). This C2 (the D4RL expert's PD law aimed at each
+# Read the C2 cells against C1's above. This C2 (the D4RL expert's PD law aimed at each
 # waypoint in turn, moving on within 0.1) tracks closely but slowly, about 1.2 units/s, and
-# on Large it stops at the first wall a plan cuts through (the laptop Large planner crosses
-# walls in 98% of its plans, issue 4): an agent that does not get far enters no block either.
-# A stiffer C2 (p gain 30) reaches the goal on feasible U-Maze plans but on these Large plans
-# no C2 setting does (benchmarks/README.md, "Controller C2's speed"). C2 is not in the
-# authors' public code. The C1 columns are Table I's; its notebook gives the reasons for those
-# cells.
+# on Large it stops at the first wall a plan cuts through (`wall_cross` in Table I): an agent
+# that does not get far enters no block either, and earns little reward. A stiffer C2 (p gain
+# 30) reaches the goal on feasible U-Maze plans but on plans through walls no C2 setting does
+# (benchmarks/README.md, "Controller C2's speed"). C2 is not in the authors' public code. The
+# C1 columns are Table I's; its notebook gives the reasons for those cells.

@@ -8,8 +8,9 @@ import torch
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 from ltldog.data import pusht as demos  # noqa: E402
+from ltldog.data.pusht_build import augment_demos  # noqa: E402
 from ltldog.data.pusht_augment import SYMMETRIES, map_episode, map_points, map_states  # noqa: E402
-from ltldog.data.pusht_expert import Expert  # noqa: E402
+from ltldog.data.pusht_expert import Expert, solve  # noqa: E402
 from ltldog.envs import pusht  # noqa: E402
 from ltldog.envs.pusht_batch import BatchWorld  # noqa: E402
 
@@ -91,7 +92,7 @@ def test_batch_world_reproduces_the_env(env):
 
 def test_expert_solves_an_easy_start_within_the_speed_limit():
     start = np.array([256.0, 420.0, 256.0, 270.0, np.pi / 4])  # the T 14 px off its goal
-    episode = demos.solve(0, max_steps=120, start=start)
+    episode = solve(0, max_steps=120, start=start)
     assert episode["success"] and episode["rewards"][-1] == 1.0
     lead = np.linalg.norm(episode["actions"] - episode["states"][:, :2], axis=1)
     assert lead.max() <= 40.0 + 1e-6
@@ -170,9 +171,9 @@ def test_augmentation_maps_trajectory_and_reward_consistently():
 
 def test_augment_demos_adds_expert_continued_copies(tmp_path):
     start = np.array([256.0, 420.0, 256.0, 270.0, np.pi / 4])
-    base = demos.solve(0, max_steps=120, start=start)
+    base = solve(0, max_steps=120, start=start)
     source = demos.write_demos([base], tmp_path / "base.zarr.zip")
-    out = demos.augment_demos(source, 2, tmp_path / "aug.zarr.zip", seed=1, workers=1, cache=tmp_path / "cache")
+    out = augment_demos(source, 2, tmp_path / "aug.zarr.zip", seed=1, workers=1, cache=tmp_path / "cache")
     loaded = demos.load_demos(out)
     assert len(loaded["episode_ends"]) == 2
     last = demos.episodes(loaded)[1]["state"][-1].astype(np.float64)

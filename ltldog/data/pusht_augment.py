@@ -6,12 +6,13 @@ asymmetry) invariant under the 8 symmetries of the square about (256, 256): rota
 k * 90 degrees, each optionally after the mirror x -> 512 - x. The T is symmetric about its
 stem, so a mirrored T is again a T, at angle -a. A mapped episode is a physically valid
 pushing episode that ends at the mapped goal; the authors continued it with a pretrained
-Diffusion Policy, this project continues it with the MPC expert (`pusht.solve(start=...)`).
+Diffusion Policy, this project continues it with the MPC expert (`pusht_expert.solve(start=...)`).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ltldog.data.pusht_expert import solve
 from ltldog.envs import pusht
 
 CENTRE = np.array([256.0, 256.0])
@@ -51,8 +52,6 @@ def map_episode(episode: dict, k: int, mirror: bool) -> dict:
 def augment(episode: dict, k: int, mirror: bool, seed: int, max_steps: int = 2 * pusht.MAX_STEPS) -> dict:
     """Map the episode, then continue it with the expert from its last mapped state (put at
     rest; the mapped last action is replaced by the expert's first) to the true goal."""
-    from ltldog.data.pusht import solve
-
     mapped = map_episode(episode, k, mirror)
     tail = solve(seed, max_steps=max_steps, start=mapped["states"][-1])
     out = {key: np.concatenate([mapped[key][:-1], tail[key]])

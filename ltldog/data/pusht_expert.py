@@ -173,3 +173,33 @@ class Expert:
         step = target - agent
         norm = np.linalg.norm(step)
         return agent + step * min(1.0, self.cfg.max_reach / max(norm, 1e-9))
+
+
+def solve(seed: int, max_steps: int = pusht.MAX_STEPS, *, variant: str = "ltl",
+          start: np.ndarray | None = None, config: ExpertConfig = ExpertConfig()) -> dict:
+    """Run the expert from the seed's initial state (or `start`) until success or max_steps.
+
+    Returns `states` (T, 5) before each action, `actions` (T, 2), `final_state` (5,) after
+    the last, `rewards` (T,) after each action, `coverage` (T,), `n_contacts` (T,), `success` (coverage > 0.95 reached), `seed`.
+    """
+    env = pusht.make()
+    env.reset(seed=seed)
+    pusht.set_state(env, pusht.initial_state(seed, variant) if start is None else start)
+    expert = Expert(config, seed=seed)
+    states, actions, rewards, cover, contacts = [], [], [], [], []
+    success = False
+    for t in range(max_steps):
+        states.append(pusht.observe(env))
+        action = expert.act(pusht.snapshot(env), t)
+        _, reward, success, _, info = env.step(action)
+        actions.append(action)
+        rewards.append(reward)
+        cover.append(info["coverage"])
+        contacts.append(info["n_contacts"])
+        if success:
+            break
+    final = pusht.observe(env)
+    env.close()
+    return {"states": np.array(states), "final_state": final, "actions": np.array(actions), "rewards": np.array(rewards),
+            "coverage": np.array(cover), "n_contacts": np.array(contacts), "success": bool(success),
+            "seed": seed}

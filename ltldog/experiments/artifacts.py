@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from .. import __version__
-from ..integrity import record_folder, usable, verify
+from ..integrity import usable, verified_file, verify
 from ..paths import artifacts
 from . import seeds
 from .configs import artifact_identity, config_hash, for_maze
@@ -157,10 +157,8 @@ def _build_dataset(folder: Path, name: str, config: dict, maze_name: str, seed: 
         with minari_home(staging):
             save_minari(stream, world, f"{MINARI_NAMESPACE}/{name}", seed=seed)
         built = staging / MINARI_NAMESPACE / name
-        (built / "config.json").write_text(
-            json.dumps({"config": config, "ltldog": __version__}, indent=1))
-        record_folder(built)
-        folder.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(built, folder)
+        (built / "config.json").write_text(json.dumps({"config": config, "ltldog": __version__}, indent=1))
+        with verified_file(folder) as tmp:
+            os.replace(built, tmp)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

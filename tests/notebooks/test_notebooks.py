@@ -9,7 +9,7 @@ import pytest
 
 from ltldog.paths import FIGURES, NOTEBOOKS, RESULTS
 
-TIDY = ["env", "method", "formulas", "metric", "mean", "std", "n_groups"]
+TIDY = ["env", "method", "formulas", "metric", "mean", "std", "n_groups", "seed"]
 OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "fig_maze2d_world": ([], ["maze2d_world_smoke.png"]),
     "planner_check": (["planner_check_smoke.csv"], ["planner_check_smoke.png"]),

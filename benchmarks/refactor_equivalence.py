@@ -7,6 +7,9 @@ models), plans the same starts with the same noise seed, and compares.
 
     PYTHONPATH=/path/to/old/checkout LTLDOG_ARTIFACTS=/tmp/old_art python benchmarks/refactor_equivalence.py old OUT.pt
     python benchmarks/refactor_equivalence.py new OUT.pt
+    [PYTHONPATH=/path/to/old/checkout] python benchmarks/refactor_equivalence.py signatures old|new
+
+`signatures` prints the parameter counts of the functions the refactor narrowed.
 """
 from __future__ import annotations
 
@@ -137,6 +140,26 @@ def new_side(out: str) -> None:
               f"{float(np.abs(plans - unguided).max()):.3g} |")
 
 
+def signatures(side: str) -> None:
+    import inspect
+
+    if side == "old":
+        from ltldog.experiments import avoid_table as at, ltl_table as lt, maze_planning as mp, regressor as vm
+        fns = {"plan": mp.plan, "method_guides": lt.method_guides, "maze_trials": lt.maze_trials,
+               "avoid_trials": at.avoid_trials, "_train_value_model": vm._train_value_model,
+               "ensure_regressor / ensure_value_model": vm.ensure_regressor}
+    else:
+        from ltldog.experiments import avoid_table as at, ltl_table as lt, methods as me, planner as pl
+        from ltldog.experiments import value_model as vm
+        fns = {"plan": pl.Planner.plan, "method_guides": me.method_guides, "maze_trials": lt.maze_trials,
+               "avoid_trials": at.avoid_trials, "_train_value_model": vm._train_value_model,
+               "ensure_regressor / ensure_value_model": vm.ensure_value_model}
+    for name, fn in fns.items():
+        print(f"| {name} | {len([p for p in inspect.signature(fn).parameters if p != 'self'])} |")
+
+
 if __name__ == "__main__":
-    side, out = sys.argv[1], sys.argv[2]
-    (old_side if side == "old" else new_side)(out)
+    if sys.argv[1] == "signatures":
+        signatures(sys.argv[2])
+    else:
+        (old_side if sys.argv[1] == "old" else new_side)(sys.argv[2])

@@ -34,8 +34,8 @@ from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("data", "planner", "regressor", "classifier", "avoid")
 TABLES = {
-    "table3": [job for maze in MAZES for job in (f"planner:{maze}", f"regressor:{maze}")],
-    "table3-pooling": [f"regressor:{maze}:mean" for maze in MAZES],  # `make table3 POOLING_ABLATION=1`
+    "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
+    "table3-pooling": [f"regressor:{maze_name}:mean" for maze_name in MAZES],  # `make table3 POOLING_ABLATION=1`
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
 }
@@ -44,14 +44,14 @@ TABLES = {
 def parse_job(spec: str) -> tuple[str, str, str | None]:
     """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
-    kind, maze, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
-    if kind not in KINDS or maze not in MAZES or (
+    kind, maze_name, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
+    if kind not in KINDS or maze_name not in MAZES or (
             pool is not None and (pool not in POOLS or kind in ("data", "planner"))):
         raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
                          f"and, for value models, POOL in {POOLS}")
-    if kind == "avoid" and maze != "large":
+    if kind == "avoid" and maze_name != "large":
         raise ValueError(f"bad job {spec!r}: only 'large' has avoidance blocks")
-    return kind, maze, pool
+    return kind, maze_name, pool
 
 
 def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str | None, seed: int):
@@ -72,21 +72,21 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     from .planner import planner_folder
     from .value_model import value_model_folder
 
-    kind, maze, pool = parse_job(spec)
+    kind, maze_name, pool = parse_job(spec)
     if kind == "data":
-        return dataset_folder(profile, maze, seed)
+        return dataset_folder(profile, maze_name, seed)
     if kind == "planner":
-        return planner_folder(profile, maze, seed)[0] / "model.pt"
-    return value_model_folder(value_model_spec_of(profile, kind, maze, pool, seed))[0] / "model.pt"
+        return planner_folder(profile, maze_name, seed)[0] / "model.pt"
+    return value_model_folder(value_model_spec_of(profile, kind, maze_name, pool, seed))[0] / "model.pt"
 
 
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
-    kind, maze, _ = parse_job(spec)
+    kind, maze_name, _ = parse_job(spec)
     if kind == "data":
-        return for_maze(profile.data, maze).steps / 100
+        return for_maze(profile.data, maze_name).steps / 100
     train = profile.planner_train if kind == "planner" else profile.value_train
-    return for_maze(train, maze).steps * profile.knots(maze)
+    return for_maze(train, maze_name).steps * profile.knots(maze_name)
 
 
 def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False) -> float:
@@ -97,13 +97,13 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
 
     tic = time.perf_counter()
     profile = get_profile(profile_name)
-    kind, maze, pool = parse_job(spec)
+    kind, maze_name, pool = parse_job(spec)
     if kind == "data":
-        ensure_dataset(profile, maze, seed, progress=progress)
+        ensure_dataset(profile, maze_name, seed, progress=progress)
     elif kind == "planner":
-        ensure_planner(profile, maze, seed, progress=progress)
+        ensure_planner(profile, maze_name, seed, progress=progress)
     else:
-        ensure_value_model(value_model_spec_of(profile, kind, maze, pool, seed), progress=progress)
+        ensure_value_model(value_model_spec_of(profile, kind, maze_name, pool, seed), progress=progress)
     return time.perf_counter() - tic
 
 

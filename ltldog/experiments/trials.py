@@ -51,15 +51,17 @@ def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | N
 
 
 def group_rows(metrics: dict[str, np.ndarray], group: np.ndarray, **labels) -> list[dict]:
-    """Tidy rows {**labels, metric, mean, std, n_groups}: each metric averaged within each
-    group, then mean and std over groups; rates in percent, reward as summed per episode."""
+    """Tidy rows (env, method, formulas, metric, mean, std, n_groups, then the other labels): each
+    metric averaged within each group, then mean and std over groups; rates in percent, reward
+    as summed per episode."""
     ids = np.unique(group)
     rows = []
     for metric, values in metrics.items():
         unit = 100.0 if values.dtype == bool else 1.0
         per_group = [unit * float(values[group == g].mean()) for g in ids]
-        rows.append({**labels, "metric": metric, "mean": float(np.mean(per_group)),
-                     "std": float(np.std(per_group)), "n_groups": len(ids)})
+        first = {k: labels[k] for k in ("env", "method", "formulas") if k in labels}
+        rows.append({**first, "metric": metric, "mean": float(np.mean(per_group)), "std": float(np.std(per_group)),
+                     "n_groups": len(ids), **{k: v for k, v in labels.items() if k not in first}})
     return rows
 
 

@@ -1,10 +1,13 @@
-"""LTLDoG-R's value model: targets, training through the cache, and the guide's value function.
+"""LTLDoG-R's value model: its spec, targets, training through the cache, the guide's value function.
 
-Targets are `ltldog.ltl.evaluate` values (semantics "ltlf", temperature 1e-3: near-hard) of
-clean dataset windows for each training formula, computed once per (windows, formulas) and
-cached. The model reads x_t = q(x_t | x_0) at a uniform random step with start and goal
-re-applied and regresses the target (MSE), or, as the Table VI ablation, classifies its sign
-(logistic loss).
+A `ValueModelSpec` is everything a trained value model is a function of (its `TargetSpec`,
+kind, net size, pooling, noise schedule, training config); `value_model_spec(profile, task)`
+makes it from a profile and a `Task` (a maze's regions and the formulas it trains on).
+Targets are `ltldog.ltl.evaluate` values under the spec's `TargetRecipe` (default: semantics
+"ltlf", temperature 1e-3, near-hard) of clean training windows for each training formula,
+computed once per `TargetSpec` and cached. The model reads x_t = q(x_t | x_0) at a uniform
+random step with start and goal re-applied and regresses the target (MSE), or, as the Table VI
+ablation, classifies its sign (logistic loss).
 """
 from __future__ import annotations
 
@@ -190,11 +193,12 @@ def ensure_value_model(spec: ValueModelSpec, *, progress: bool = True) -> ValueM
     return model.eval()
 
 
-def _windows(spec: TargetSpec, task: Task, progress: bool) -> WindowDataset:
-    from .profiles import Profile  # a profile with just this data section: the dataset's key reads only it
-
-    stream = ensure_dataset(Profile("value-targets", data=spec.data), spec.maze_name, spec.seed, progress=progress)
-    return WindowDataset(stream, task.maze(), spec.knots, spec.stride)
+def _windows(spec: ValueModelSpec, task: Task, progress: bool) -> WindowDataset:
+    # the dataset's key reads only the profile's data section (and its name the rebuild command)
+    targets = spec.targets
+    profile = Profile(spec.profile_name or "<profile>", data=targets.data)
+    stream = ensure_dataset(profile, targets.maze_name, targets.seed, progress=progress)
+    return WindowDataset(stream, task.maze(), targets.knots, targets.stride)
 
 
 def value_targets(spec: TargetSpec, windows: WindowDataset, task: Task, index: np.ndarray, *,
@@ -215,7 +219,7 @@ def _train_value_model(model: ValueModel, spec: ValueModelSpec, task: Task, iden
                        progress: bool) -> None:
     """Targets (cached) and training of `model` into `folder`, with a held-out loss on
     windows of paths the model never sees."""
-    windows = _windows(spec.targets, task, progress)
+    windows = _windows(spec, task, progress)
     train_part, held_part = windows.split()
     index = window_subset(train_part, spec.targets.windows)
     targets = value_targets(spec.targets, windows, task, index, progress=progress)

@@ -30,9 +30,16 @@ def test_there_are_notebooks():
     assert SOURCES
 
 
+@pytest.fixture(scope="module")
+def shared_artifacts(tmp_path_factory):
+    """One artifact cache for the notebooks, as `make smoke` shares one: a dataset or model the
+    first notebook builds, the others read (each notebook's own work still runs)."""
+    return tmp_path_factory.mktemp("artifacts")
+
+
 @pytest.mark.parametrize("source", SOURCES, ids=lambda p: p.stem)
-def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch):
-    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "artifacts"))
+def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch, shared_artifacts):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(shared_artifacts))
     monkeypatch.setenv("MPLBACKEND", "agg")
     notebook = jupytext.read(source)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",

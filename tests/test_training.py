@@ -77,7 +77,7 @@ def test_a_checkpoint_of_another_config_is_refused(dataset, tmp_path):
         run(dataset, TrainConfig(**{**vars(CONFIG), "batch_size": 4}), tmp_path / "c.pt")
 
 
-def test_ensure_model_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):
+def test_ensure_planner_trains_once_and_refuses_a_mismatch(tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = get_profile("smoke")
     planner = ensure_planner(profile, "umaze", progress=False)

@@ -12,7 +12,7 @@ process is building is waited for, then loaded, never built twice.
 Jobs are KIND:MAZE[:POOL] with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
-`value_pool`). A table's jobs are the planners and value models of every method its notebook
+`value.pool`). A table's jobs are the planners and value models of every method its notebook
 runs by default; `table3-pooling` adds the value models of Table III's optional pooling
 ablation (`ltldog_r_meanpool`: POOL mean).
 """

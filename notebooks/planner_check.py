@@ -13,7 +13,7 @@
 #
 # Two checks behind Tables I and III (paper Sec. V). (1) Unguided Diffuser plans from random
 # D4RL starts to the fixed goal should end at the goal and stay out of the walls.
-# (2) On U-Maze, over 200 `Until_1_2_1_1` formulas with 10 trials each, LTLDoG-S (Alg. 1,
+# (2) On U-Maze, over the authors' 200 `Until_1_2_1_1` formulas with 10 trials each, LTLDoG-S (Alg. 1,
 # the authors' guidance settings) should satisfy far more formulas than Diffuser; the paper
 # reports planning satisfaction 83.8% vs 31.1% on training formulas (Table III), measured
 # with the authors' DTL reading. We report both readings and the share of plans that cross a

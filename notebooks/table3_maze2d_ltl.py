@@ -13,8 +13,9 @@
 #
 # Paper, Sec. V ("Can LTLDoG satisfy static and temporal constraints, and generalize to
 # novel LTLf formulae?"): Diffuser, LTLDoG-S and LTLDoG-R plan from random starts to the
-# maze's goal under 200 random `Until_1_2_1_1` formulas over the regions p0..p5 (first 160
-# for training the regressor, last 40 held out). Each plan is checked (planning
+# maze's goal under the authors' 200 `Until_1_2_1_1` formulas over the regions p0..p5 (their
+# file, shipped in ltldog/data/assets/formulas; first 160 for training the regressor, last 40
+# held out, as theirs; `formula_set.source = "sampler"` draws a seeded set instead). Each plan is checked (planning
 # satisfaction), rolled out with the low-level controller C1 and the rollout checked again
 # (rollout satisfaction); the unconstrained reward is D4RL's sparse reward summed over the
 # episode. Each group holds one trial of every formula; cells are mean ± std over groups.
@@ -120,9 +121,8 @@ cells(result[result.metric.isin(["planning_sat", "planning_sat_dtl", "wall_cross
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (README), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.
-# - **Formula sets.** Ours are re-sampled with the same sampler (`Until_1_2_1_1`, 200 over
-#   p0..p5, seeded); the authors' exact 200 formulas differ, and the share that is trivial
-#   or impossible from a given start differs with them.
+# - **Starts.** The formulas are the authors' own, but the random starts are ours, and the
+#   share of formulas that is trivial or impossible from a given start varies with them.
 # - **Semantics.** The paper's satisfaction uses the authors' DTL evaluator, whose Next pads
 #   with true and whose constants are 0; the exact checker can disagree (see the README),
 #   so both readings are in the table.

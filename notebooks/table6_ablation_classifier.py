@@ -67,5 +67,5 @@ save_figure(fig, f"table6_{profile}")
 # ## Where we differ from the paper, and why
 # The measured laptop figures are in the README (Table VI section). The ordering the paper
 # reports (Diffuser < classifier < LTLDoG-R) is the claim under test; the levels depend on
-# the laptop planner and value models (smaller, trained for 6,000 steps) and on our
-# re-sampled formula set (README, Table III).
+# the laptop planner and value models (smaller, trained for 6,000 steps) and on the planner's
+# quality (Table III's notebook).

@@ -11,7 +11,7 @@ from ltldog.ltl import syntax as S
 PROPS = ["p0", "p1", "p2", "p3"]
 UNARY = [S.Not, S.Next, S.Eventually, S.Always]
 BINARY = [S.And, S.Or, S.Implies, S.Iff, S.Until, S.WeakUntil, S.Release]
-AUTHORS_FORMULAS = Path(__file__).resolve().parents[2] / "shared/reference/data/ltls_until.txt"
+AUTHORS_FORMULAS = Path(__file__).resolve().parents[1] / "ltldog/data/assets/formulas/maze2d_until.txt"  # shipped
 
 
 def random_formula(rng: np.random.Generator, depth: int, props=PROPS) -> S.Formula:

@@ -122,7 +122,6 @@ def test_invalid_proposition_names():
         S.Prop("true")
 
 
-@pytest.mark.skipif(not AUTHORS_FORMULAS.exists(), reason="shared reference data not present")
 def test_reads_every_authors_formula():
     text = AUTHORS_FORMULAS.read_text().splitlines()
     parsed = [parse(line) for line in text if line.strip()]

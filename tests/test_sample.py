@@ -1,3 +1,4 @@
+import dataclasses
 import itertools
 
 import numpy as np
@@ -25,7 +26,6 @@ def test_maze2d_set_has_the_authors_two_shapes():
     assert (len(train), len(test)) == (160, 40) and train + test == formulas
 
 
-@pytest.mark.skipif(not AUTHORS_FORMULAS.exists(), reason="shared reference data not present")
 def test_authors_formulas_are_all_in_the_sampler_support():
     support = set(formula_set("Until_1_2_1_1", P6, 390, seed=0))
     authors = {parse(line) for line in AUTHORS_FORMULAS.read_text().splitlines() if line.strip()}
@@ -96,3 +96,36 @@ def test_eventually_samples_follow_the_template():
             assert 1 <= len(steps) <= 4
             for prev, cur in itertools.pairwise(steps):
                 assert not set(prev.props) & set(cur.props)
+
+
+def test_the_shipped_authors_sets_parse_in_their_order():
+    from ltldog.ltl import authors_formulas
+
+    maze = authors_formulas("maze2d_until")
+    assert maze == [parse(line) for line in AUTHORS_FORMULAS.read_text().splitlines() if line.strip()]
+    assert len(authors_formulas("pusht_until")) == 36 and len(authors_formulas("pusht_avoid")) == 10
+    assert set(authors_formulas("pusht_until")) == set(formula_set("Until_1_2_1_1", P6[:4], 36, seed=0))
+    with pytest.raises(ValueError, match="known: .*maze2d_until"):
+        authors_formulas("maze3d")
+
+
+def test_the_evaluation_set_is_the_authors_split_by_default():
+    from ltldog.envs import maze2d
+    from ltldog.experiments.ltl_table import evaluation_formulas
+    from ltldog.experiments.profiles import get_profile
+    from ltldog.ltl import authors_formulas
+
+    theirs, umaze = authors_formulas("maze2d_until"), maze2d.make("umaze")
+    laptop = evaluation_formulas(get_profile("laptop"), umaze)
+    assert laptop["train"] == theirs[:160] and laptop["test"] == theirs[160:]
+    assert all(" & " in str(f) for f in laptop["test"])  # their held-out formulas are all two-level
+    smoke = evaluation_formulas(get_profile("smoke"), umaze)  # 20: the first 16 of theirs, then 4 held out
+    assert smoke["train"] == theirs[:16] and smoke["test"] == theirs[160:164]
+    sampled = get_profile("laptop").override(evaluation={"formula_set": dataclasses.replace(
+        get_profile("laptop").evaluation.formula_set, source="sampler")})
+    drawn = evaluation_formulas(sampled, umaze)
+    assert len(drawn["train"]) == 160 and len(drawn["test"]) == 40 and drawn["train"] != theirs[:160]
+    too_many = get_profile("laptop").override(evaluation={"formula_set": dataclasses.replace(
+        get_profile("laptop").evaluation.formula_set, n=300)})
+    with pytest.raises(ValueError, match="cannot take 240 and 60"):
+        evaluation_formulas(too_many, umaze)

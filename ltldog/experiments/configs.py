@@ -131,11 +131,16 @@ class CBFConfig:
 
 @dataclass(frozen=True)
 class FormulaSetConfig:
-    """The evaluation formulas: `n` distinct draws of `sampler` over a maze's regions, the
-    first `train_share` of them the training set (LTLDoG-R trains on it), the rest held out."""
-    sampler: str = "Until_1_2_1_1"
+    """The evaluation formulas, `n` of them, the first `train_share` the training set (LTLDoG-R
+    trains on it), the rest held out. `source` "authors": the authors' Maze2d file (its first
+    `authors_train` are their training set, the rest their held-out set; a smaller `n` takes
+    the first of each); "sampler": `n` distinct seeded draws of `sampler` over a maze's regions."""
+    source: str = "authors"
     n: int = 200
     train_share: float = 0.8
+    sampler: str = "Until_1_2_1_1"
+    authors_set: str = "maze2d_until"
+    authors_train: int = 160
 
 
 @dataclass(frozen=True)

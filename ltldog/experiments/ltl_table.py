@@ -14,7 +14,7 @@ from typing import Sequence
 import pandas as pd
 
 from ..envs.maze2d import Maze
-from ..ltl import formula_set, split
+from ..ltl import authors_formulas, formula_set
 from ..paths import artifacts
 from . import maze_planning as mp
 from . import seeds
@@ -30,12 +30,22 @@ TRIAL_COLUMNS = ("env", "method", "formulas", "formula", "trial", *SEED_COLUMNS,
 
 
 def evaluation_formulas(profile: Profile, maze: Maze, seed: int = 0) -> dict[str, list]:
-    """The profile's seeded formula set over the maze's regions, split into "train" and "test"."""
+    """The profile's evaluation formulas over the maze's regions, {"train": ..., "test": ...}:
+    the authors' (their split) or a seeded sampler's (`FormulaSetConfig`)."""
     config = profile.evaluation.formula_set
+    n_train = int(round(config.train_share * config.n))
+    if config.source == "authors":
+        drawn = authors_formulas(config.authors_set)
+        train, test = drawn[: config.authors_train], drawn[config.authors_train:]
+        if n_train > len(train) or config.n - n_train > len(test):
+            raise ValueError(f"the authors' set {config.authors_set!r} has {len(train)} training and {len(test)} "
+                             f"held-out formulas; cannot take {n_train} and {config.n - n_train}")
+        return {"train": train[:n_train], "test": test[: config.n - n_train]}
+    if config.source != "sampler":
+        raise ValueError(f"formula_set.source must be 'authors' or 'sampler', got {config.source!r}")
     drawn = formula_set(config.sampler, list(maze.regions), config.n,
                         seed=seeds.stream(seed, "formulas", config.sampler, maze.name))
-    train, test = split(drawn, config.train_share)
-    return {"train": train, "test": test}
+    return {"train": drawn[:n_train], "test": drawn[n_train:]}
 
 
 def ltl_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:

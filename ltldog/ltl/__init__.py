@@ -4,7 +4,7 @@ from .check import check
 from .dtl import SEMANTICS, evaluate
 from .graph import FormulaGraph, batch_graphs, to_graph, vocabulary
 from .parse import FormulaSyntaxError, parse
-from .sample import formula_set, get_sampler, split
+from .sample import authors_formulas, formula_set, get_sampler, split
 from .syntax import (
     Always, And, Const, Eventually, Formula, Iff, Implies, Next, Not, Or, Prop, Release, Until,
     WeakUntil,
@@ -14,6 +14,6 @@ from .tuples import from_tuple, to_tuple
 __all__ = [
     "Always", "And", "Const", "Eventually", "Formula", "FormulaGraph", "FormulaSyntaxError",
     "Iff", "Implies", "Next", "Not", "Or", "Prop", "Release", "SEMANTICS", "Until", "WeakUntil",
-    "batch_graphs", "check", "evaluate", "formula_set", "from_tuple", "get_sampler", "parse",
+    "authors_formulas", "batch_graphs", "check", "evaluate", "formula_set", "from_tuple", "get_sampler", "parse",
     "split", "to_graph", "to_tuple", "vocabulary",
 ]

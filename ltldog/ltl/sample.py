@@ -12,17 +12,22 @@ Ids as LTL2Action's `getLTLSampler` (src/ltl_samplers.py, copied into clear-nus/
 - `X_OR_Y`: `x | y` with x, y from the samplers X and Y.
 LTLDoG's Maze2d set is 200 distinct `Until_1_2_1_1` formulas over p0..p5 (first 160 train,
 last 40 held out); PushT uses all 36 over p0..p3. Draws use numpy's seeded Generator, so
-sets are reproducible here but are not the authors' exact lists.
+sets are reproducible here but are not the authors' exact lists; those ship as data
+(`authors_formulas`, from clear-nus/ltldog, MIT licence: ltldog/data/assets/formulas/).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from .parse import parse
 from .syntax import And, Eventually, Formula, Not, Or, Prop, Until
+
+AUTHORS_FORMULAS = Path(__file__).resolve().parents[1] / "data" / "assets" / "formulas"
 
 
 class Sampler:
@@ -224,3 +229,14 @@ def split(formulas: Sequence[Formula], train_fraction: float = 0.8):
         raise ValueError(f"train_fraction must be in [0, 1], got {train_fraction}")
     k = int(round(train_fraction * len(formulas)))
     return list(formulas[:k]), list(formulas[k:])
+
+
+def authors_formulas(name: str) -> list[Formula]:
+    """The authors' formula set `name` ("maze2d_until": their 200 Maze2d formulas; "pusht_until",
+    "pusht_avoid"), parsed, in their order."""
+    path = AUTHORS_FORMULAS / f"{name}.txt"
+    if not path.exists():
+        known = sorted(p.stem for p in AUTHORS_FORMULAS.glob("*.txt"))
+        raise ValueError(f"no authors' formula set {name!r}; known: {known}")
+    return [parse(line) for line in path.read_text().splitlines() if line.strip()]
+

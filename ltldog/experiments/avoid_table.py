@@ -51,6 +51,12 @@ def avoid_planner(run: Run) -> Planner:
     return run.planner(MAZE).on(avoid_task().maze())
 
 
+def avoid_seeds(run: Run) -> dict[str, int]:
+    """The root seed and the avoidance task's start and noise streams (`SEED_COLUMNS`)."""
+    return {"seed": run.seed, "starts_seed": seeds.stream(run.seed, "starts", *AVOID_TASK),
+            "noise_seed": seeds.stream(run.seed, "noise", *AVOID_TASK)}
+
+
 def avoid_starts(maze, n: int, seed: int) -> np.ndarray:
     """n random starts as Table III draws them, none inside a block (batches of 2n from
     generators seeded by `seed` and the batch number)."""
@@ -72,9 +78,9 @@ def avoid_plans(run: Run, method: str, n: int) -> np.ndarray:
     per_row = [parse(AVOID_FORMULA)] * n
     guide, _ = method_guides(guidance(method, run.profile, avoid_task(), run.seed), planner, per_row,
                              progress=run.progress)
-    starts = avoid_starts(planner.maze, n, seeds.stream(run.seed, "starts", *AVOID_TASK))
-    return planner.plan(starts, guide, seed=seeds.stream(run.seed, "noise", *AVOID_TASK), progress=run.progress,
-                        desc=f"avoid {method}")
+    row_seeds = avoid_seeds(run)
+    starts = avoid_starts(planner.maze, n, row_seeds["starts_seed"])
+    return planner.plan(starts, guide, seed=row_seeds["noise_seed"], progress=run.progress, desc=f"avoid {method}")
 
 
 def avoid_trials(run: Run, methods: Sequence[str] = PAPER_AVOID_METHODS, *, n_groups: int | None = None,
@@ -100,8 +106,7 @@ def avoid_trials(run: Run, methods: Sequence[str] = PAPER_AVOID_METHODS, *, n_gr
         def make(method=method) -> pd.DataFrame:
             plans = avoid_plans(run, method, n)
             per_row = [parse(AVOID_FORMULA)] * n
-            row_seeds = {"seed": run.seed, "starts_seed": seeds.stream(run.seed, "starts", *AVOID_TASK),
-                         "noise_seed": seeds.stream(run.seed, "noise", *AVOID_TASK)}
+            row_seeds = avoid_seeds(run)
             parts = []
             for controller in controllers:
                 metrics = trial_metrics(planner.maze, plans, per_row, controller=controller, stride=planner.stride,

@@ -65,7 +65,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     profile, n_trials = run.profile, n_trials or run.profile.evaluation.trials
     planner = run.planner(maze_name)
     sets = evaluation_formulas(profile, planner.maze, run.seed)
-    task = ltl_task(profile, planner.maze, run.seed)
+    task = Task(maze_name, "ltl", tuple(sets["train"]))  # = ltl_task, without drawing the sets again
     frames = []
     for method in methods:
         settings = guidance(method, profile, task, run.seed)

@@ -19,7 +19,7 @@
 #
 # Regions p0..p5 are the authors' squares converted exactly from D4RL's frame, so they keep
 # D4RL's 0.2 offset from the cell centres; the avoidance blocks are this project's choice
-# (the authors' code has none; see the README).
+# (the authors' code has none; see docs/maze2d-world.md).
 
 # %% tags=["parameters"]
 profile = "laptop"

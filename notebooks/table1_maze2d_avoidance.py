@@ -16,7 +16,7 @@
 # Diffuser ignores them; SafeDiffuser (robust-safe CBF filter after every reverse step)
 # keeps every planned waypoint out of a superellipse around each block; LTLDoG-S and
 # LTLDoG-R guide by the formula `G !(pl | pm | pr)` (the paper writes `G !(pL & pM & pR)`,
-# which disjoint blocks satisfy trivially; see the README). Plans are rolled out with
+# which disjoint blocks satisfy trivially; see docs/maze2d-tables.md). Plans are rolled out with
 # controller C1; the reward is D4RL's sparse reward summed over the episode, without
 # penalty for entering a block. `wall_cross` (not in the paper) is the share of plans whose
 # path enters a wall. LTLDoG-R's value model is trained on the 7 avoidance formulas

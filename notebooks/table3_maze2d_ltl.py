@@ -119,12 +119,12 @@ cells(result[result.metric.isin(["planning_sat", "planning_sat_dtl", "wall_cross
 # map); `pooling_ablation=True` (`make table3 POOLING_ABLATION=1`) adds the mean-pooled net.
 # The causes of the remaining gaps, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
-#   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (README), so
+#   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (docs/planner.md), so
 #   its plans are less clean than the authors'; `wall_cross` shows the cost.
 # - **Starts.** The formulas are the authors' own, but the random starts are ours, and the
 #   share of formulas that is trivial or impossible from a given start varies with them.
 # - **Semantics.** The paper's satisfaction uses the authors' DTL evaluator, whose Next pads
-#   with true and whose constants are 0; the exact checker can disagree (see the README),
+#   with true and whose constants are 0; the exact checker can disagree (see docs/ltl.md),
 #   so both readings are in the table.
 # - **Data.** D4RL's datasets cannot be downloaded; ours are regenerated with D4RL's expert
 #   in gymnasium-robotics, so rewards and path statistics differ somewhat.

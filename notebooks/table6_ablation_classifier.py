@@ -65,7 +65,7 @@ save_figure(fig, f"table6_{profile}")
 
 # %% [markdown]
 # ## Where we differ from the paper, and why
-# The measured laptop figures are in the README (Table VI section). The ordering the paper
+# The measured laptop figures are in docs/maze2d-tables.md (Table VI section). The ordering the paper
 # reports (Diffuser < classifier < LTLDoG-R) is the claim under test; the levels depend on
 # the laptop planner and value models (smaller, trained for 6,000 steps) and on the planner's
 # quality (Table III's notebook).

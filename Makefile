@@ -72,7 +72,7 @@ build/%.ipynb: notebooks/%.py $(STAMP)
 
 results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 	@mkdir -p results/notebooks
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
+	$(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_$*)
 	mv $@.part.ipynb $@
 
 # The planners and value models a table needs, trained before its notebook runs in WORKERS
@@ -97,7 +97,7 @@ SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$((
 
 results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3
 	@mkdir -p results/notebooks/shards
-	MPLBACKEND=agg $(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
+	$(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) $(PARAMS_table3_maze2d_ltl) -p shard $*
 	mv $@.part.ipynb $@
 
 results/notebooks/table3_maze2d_ltl_$(PROFILE).ipynb: $(SHARD_NOTEBOOKS) | artifacts-table3

@@ -40,7 +40,7 @@ def shared_artifacts(tmp_path_factory):
 @pytest.mark.parametrize("source", SOURCES, ids=lambda p: p.stem)
 def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch, shared_artifacts):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(shared_artifacts))
-    monkeypatch.setenv("MPLBACKEND", "agg")
+    monkeypatch.delenv("MPLBACKEND", raising=False)  # as `make` runs them: the kernel's inline backend
     notebook = jupytext.read(source)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                        "language": "python"}
@@ -57,6 +57,8 @@ def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch, shared_
         assert list(pd.read_csv(RESULTS / name).columns[: len(TIDY)]) == TIDY
     for name in figures:
         assert (FIGURES / name).stat().st_mtime >= started, f"{source.stem} did not write {name}"
+    shown = [o for c in executed.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
+    assert shown, f"{source.stem} shows no figure inline"
 
 
 def test_every_notebook_has_its_outputs_listed():

@@ -4,7 +4,8 @@
 
 Rolls the same unguided plans out with C1 and with C2 (a) on raw-step waypoints (the knots
 interpolated to every simulator step, what the tables do), (b) on the knots themselves, and
-(c) on raw-step waypoints with a smaller damping gain. Prints one JSON row per variant:
+(c) on raw-step waypoints with other gains (C2Config's p_gain 30 is the tables' law since
+this study; p_gain 10, `GENTLE_C2`, the one before). Prints one JSON row per variant:
 reward, share of rollouts ending within 0.5 of the goal, mean speed, and the mean distance
 from the rollout to the planned path (tracking error).
 """
@@ -27,10 +28,10 @@ planner = ensure_planner(P, name, 0, progress=False)
 plans = planner.plan(mp.random_starts(maze, n, seed=4242), seed=0)
 raw = mp.upsample_plans(plans, planner.stride)
 variants = {"C1, raw-step waypoints (tables)": (raw, "C1", {}),
-            "C2, raw-step waypoints (tables)": (raw, "C2", {}),
-            "C2, knots as waypoints": (plans, "C2", {}),
-            "C2, raw-step waypoints, d_gain 0.3": (raw, "C2", {"d_gain": 0.3}),
-            "C2, raw-step waypoints, p_gain 30": (raw, "C2", {"p_gain": 30.0}),
+            "C2, raw-step waypoints, p_gain 10": (raw, "C2", {"p_gain": 10.0}),
+            "C2, knots as waypoints, p_gain 10": (plans, "C2", {"p_gain": 10.0}),
+            "C2, raw-step waypoints, p_gain 10, d_gain 0.3": (raw, "C2", {"p_gain": 10.0, "d_gain": 0.3}),
+            "C2, raw-step waypoints, p_gain 30 (tables)": (raw, "C2", {"p_gain": 30.0}),
             "C2, raw-step waypoints, p_gain 30, threshold 0.2": (raw, "C2", {"p_gain": 30.0, "threshold": 0.2})}
 env = maze.env()
 for label, (waypoints, controller, kwargs) in variants.items():

@@ -1,9 +1,12 @@
 """The data expert and the plan-tracking controllers, in real MuJoCo."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 from ltldog.envs import maze2d
 from ltldog.envs.control import WaypointController, rollout, shortest_cell_path
+from ltldog.experiments.configs import GENTLE_C2, C2Config
 
 
 def drive(maze, n_steps, seed):
@@ -90,3 +93,32 @@ def test_rollout_rejects_bad_input():
         rollout(maze, np.zeros((5, 4)), "C3")
     with pytest.raises(ValueError, match=r"\(H, 4\)"):
         rollout(maze, np.zeros((5, 2)))
+
+
+def expert_path_to_goal(maze, start_cell, seed=0):
+    """The data expert's states from the centre of `start_cell` to the maze goal: a feasible plan."""
+    env = maze.env(seed=seed)
+    env.reset(seed=seed)
+    state = env.set_state(np.r_[maze.cell_to_xy(*start_cell), 0.0, 0.0])["observation"]
+    expert = WaypointController(maze, np.random.default_rng(seed))
+    expert.set_goal(maze.goal_xy, state[:2])
+    states = [state]
+    while not expert.done(states[-1]) and len(states) < 2000:
+        states.append(env.step(expert.action(states[-1]))[0]["observation"])
+    env.close()
+    return np.array(states)
+
+
+def test_the_tables_c2_law_reaches_the_goal_on_a_feasible_plan_and_the_gentle_one_does_not():
+    """C2 with the tables' gains (C2Config) ends at the goal of the expert's own path, in the
+    episode of U-Maze, tracking it within 0.2; the gentle law (p_gain 10) arrives too late."""
+    maze = maze2d.make("umaze")
+    plan = expert_path_to_goal(maze, (3, 1))
+    assert len(plan) < maze.max_episode_steps
+    law, gentle = C2Config(), GENTLE_C2
+    runs = {g: rollout(maze, plan, "C2", **dataclasses.asdict(g)) for g in (law, gentle)}
+    ends = {g: np.linalg.norm(r.states[-1, :2] - maze.goal_xy) for g, r in runs.items()}
+    assert ends[law] < 0.5 and ends[gentle] > 0.5
+    assert runs[law].total_reward > runs[gentle].total_reward
+    track = np.linalg.norm(runs[law].states[:, None, :2] - plan[None, :, :2], axis=-1).min(1)
+    assert track.max() < 0.2

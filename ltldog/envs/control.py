@@ -10,6 +10,7 @@
   last state with zero velocity.
 - `C2`: the paper's conservative controller (not in the authors' code): visit every
   waypoint in order with a PD law, moving on only within `threshold`, then hold the goal.
+  The gains default to the tables' (`ltldog.experiments.configs.C2Config`).
 
 States are world-frame (x, y, vx, vy); plans are (H, 4) arrays of such states.
 """
@@ -100,7 +101,7 @@ class C1:
 class C2:
     """Visit every waypoint of a plan (H, 4) in order with a PD law, then hold the last one."""
 
-    def __init__(self, plan: np.ndarray, threshold: float = 0.1, p_gain: float = 10.0,
+    def __init__(self, plan: np.ndarray, threshold: float = 0.1, p_gain: float = 30.0,
                  d_gain: float = 1.0) -> None:
         self.plan = np.asarray(plan, dtype=float)
         self.threshold, self.p_gain, self.d_gain = threshold, p_gain, d_gain

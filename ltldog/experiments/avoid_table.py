@@ -100,7 +100,7 @@ def avoid_trials(run: Run, methods: Sequence[str] = PAPER_AVOID_METHODS, *, n_gr
         settings = guidance(method, profile, avoid_task(), run.seed)
         key = artifact_key("avoid-trials", method=method, planner=planner.identity, sampling=profile.sampling,
                            guidance=settings, formula=AVOID_FORMULA, n=n, group_size=group_size,
-                           controllers=list(controllers), seed=run.seed)
+                           controllers=list(controllers), c2=profile.evaluation.c2, seed=run.seed)
         path = artifacts() / "trials" / f"avoid-{MAZE}-{method}-{key}.csv"
 
         def make(method=method) -> pd.DataFrame:
@@ -110,7 +110,7 @@ def avoid_trials(run: Run, methods: Sequence[str] = PAPER_AVOID_METHODS, *, n_gr
             parts = []
             for controller in controllers:
                 metrics = trial_metrics(planner.maze, plans, per_row, controller=controller, stride=planner.stride,
-                                        progress=run.progress)
+                                        c2=profile.evaluation.c2, progress=run.progress)
                 parts.append(pd.DataFrame({"env": MAZE, "method": method, "formulas": "avoid",
                                            "controller": controller, "formula": AVOID_FORMULA,
                                            "trial": np.arange(n) // group_size, **row_seeds, **metrics}))

@@ -144,14 +144,30 @@ class FormulaSetConfig:
 
 
 @dataclass(frozen=True)
+class C2Config:
+    """Controller C2's PD law, clip(p_gain (waypoint - pos) - d_gain vel, -1, 1), moving to
+    the next waypoint within `threshold`. The paper gives no gains and the authors' code has
+    no C2; p_gain 30 reaches the goal on every feasible U-Maze plan while tracking closer
+    than C1 (benchmarks/README.md, "Controller C2's speed"); `GENTLE_C2` (p_gain 10, the
+    data expert's gain) reaches none in time."""
+    p_gain: float = 30.0
+    d_gain: float = 1.0
+    threshold: float = 0.1
+
+
+GENTLE_C2 = C2Config(p_gain=10.0)
+
+
+@dataclass(frozen=True)
 class EvalConfig:
     """Evaluation sizes: random starts for unguided checks; the formula set and trials per
-    formula; avoidance groups x trials per group (paper: 10 x 100)."""
+    formula; avoidance groups x trials per group (paper: 10 x 100); controller C2's law."""
     starts: int = 100
     formula_set: FormulaSetConfig = field(default_factory=FormulaSetConfig)
     trials: int = 10
     avoid_groups: int = 10
     avoid_group_size: int = 100
+    c2: C2Config = field(default_factory=C2Config)
 
 
 def for_maze(config: C, maze_name: str) -> C:

@@ -72,7 +72,8 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=planner.identity, sampling=profile.sampling,
                                guidance=settings, formula_set=profile.evaluation.formula_set, set=set_name,
-                               n_trials=n_trials, shard=list(shard), controller=controller, seed=run.seed)
+                               n_trials=n_trials, shard=list(shard), controller=controller,
+                               c2=profile.evaluation.c2, seed=run.seed)
             path = artifacts() / "trials" / f"{maze_name}-{method}-{set_name}-{k}of{n_shards}-{key}.csv"
             chosen = sets[set_name][k::n_shards]
             stream = ("ltl", maze_name, set_name, k)
@@ -86,7 +87,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
                 plans = planner.plan(starts, guide, refiner, seed=noise_seed, progress=run.progress,
                                      desc=f"{maze_name} {method} {set_name}")
                 metrics = trial_metrics(planner.maze, plans, per_row, controller=controller,
-                                        stride=planner.stride, progress=run.progress)
+                                        stride=planner.stride, c2=profile.evaluation.c2, progress=run.progress)
                 return pd.DataFrame({"env": maze_name, "method": method, "formulas": set_name,
                                      "formula": [str(f) for f in per_row], "trial": trial, "seed": run.seed,
                                      "starts_seed": starts_seed, "noise_seed": noise_seed, **metrics})

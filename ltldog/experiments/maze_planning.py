@@ -56,8 +56,9 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
 
 
 def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: int = 1,
-            progress: bool = False) -> list:
-    """Roll every plan (B, H, 4) out with `controller`, in one reused simulator.
+            gains: dict | None = None, progress: bool = False) -> list:
+    """Roll every plan (B, H, 4) out with `controller` (its keyword arguments `gains`), in
+    one reused simulator.
 
     A plan of knots `stride` raw steps apart is linearly interpolated to raw steps first
     (C1 aims at the next raw-step waypoint).
@@ -66,7 +67,7 @@ def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: in
         plans = upsample_plans(plans, stride)
     env = maze.env()
     try:
-        return [rollout(maze, p, controller, seed=k, env=env)
+        return [rollout(maze, p, controller, seed=k, env=env, **(gains or {}))
                 for k, p in enumerate(tqdm(plans, desc=f"rollouts {controller}", disable=not progress))]
     finally:
         env.close()

@@ -27,7 +27,7 @@ from ..ltl import Formula, evaluate
 from ..models.diffusion import Cond, GaussianDiffusion
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
-from . import seeds
+from . import seeds, shipped
 from .artifacts import ArtifactMismatch, build_command, build_lock, dataset_identity, ensure_dataset, load_checkpoint
 from .configs import PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
@@ -152,7 +152,7 @@ def ensure_planner(profile: Profile, maze_name: str, seed: int = 0, *, device: s
     final = folder / "model.pt"
     rebuild = build_command(profile, f"planner:{maze_name}")
     with build_lock(folder):
-        if not usable(final, rebuild):
+        if not usable(final, rebuild) and not (shipped.enabled() and shipped.restore(folder)):
             _train_planner(profile, maze_name, seed, identity, folder, progress)
         return load_planner(final, profile.sampling, identity, rebuild=rebuild, device=device)
 
@@ -166,12 +166,19 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     train_index, held_out = dataset.split()
     diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config))
     meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
+    extend = shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta)
+    resumable = extend is not None or (folder / "train.pt").exists()
+    warm = shipped.warm_start(identity) if shipped.enabled() and not resumable else None
+    warm_from = None
+    if warm is not None:
+        kept = torch.load(warm, weights_only=True)
+        warm_from = ({k: v.float() for k, v in kept["ema"].items()}, kept["config"]["train"]["steps"])
     state = train(diffusion, window_batches(dataset, train_index), diffusion_loss, tc, folder / "train.pt",
-                  seed=train_seed, meta=meta,
-                  held_out=window_batches(dataset, held_out), progress=progress,
-                  extend=shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta))
+                  seed=train_seed, meta=meta, held_out=window_batches(dataset, held_out), progress=progress,
+                  extend=extend, warm_from=warm_from)
     with verified_file(folder / "model.pt") as tmp:
         torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
+                    "warm_start": None if warm is None else warm.name,
                     "held_out_losses": state["held_out_losses"], "normalizer": dataset.normalizer.state_dict(),
                     "max_knot_step": max_knot_step(dataset), "stride": config.stride, "version": __version__,
                     "steps_per_second": state["steps_per_second"]}, tmp)

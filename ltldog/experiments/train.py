@@ -66,7 +66,7 @@ def diffusion_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tens
     return diffusion.loss(x0, cond, generator=generator)
 
 
-def _without_steps(meta: dict) -> dict:
+def without_steps(meta: dict) -> dict:
     """`meta` as JSON with the `steps` of every training config (a dict with steps, batch_size
     and lr) removed: two runs equal under it differ only in length."""
     def strip(d):
@@ -99,7 +99,7 @@ def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: d
             if not free or not usable(path, then="its run will start again"):
                 continue
             state = torch.load(path, weights_only=True, map_location="cpu")
-        ok = _without_steps(state["meta"]) == _without_steps(meta)
+        ok = without_steps(state["meta"]) == without_steps(meta)
         if ok and best_step < state["step"] <= steps:
             best, best_step = path, state["step"]
     return best
@@ -123,14 +123,17 @@ def held_out_loss(model: torch.nn.Module, draw, loss_fn, config: TrainConfig) ->
 
 def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint: Path, *, seed: int,
           meta: dict | None = None, held_out=None, progress: bool = True, extend: Path | None = None,
-          compile: bool | None = None) -> dict:
+          warm_from: tuple[dict, int] | None = None, compile: bool | None = None) -> dict:
     """Train `model` in place; returns the final checkpoint dict (weights of model and EMA).
 
     `seed` seeds the batches and the loss's noise. Every `config.eval_every` steps (and at the
     end) the EMA model's loss on batches of `held_out` (a `draw` over data it does not train
     on) is logged in `held_out_losses` [(step, loss)], so an under-trained model shows in the
     run itself. Resumes from `checkpoint` if it exists; otherwise, if `extend` names the
-    checkpoint of a shorter run of the same config (see `shorter_run`), goes on from there.
+    checkpoint of a shorter run of the same config (see `shorter_run`), goes on from there;
+    failing both, `warm_from` = (EMA weights, step) of a shorter run kept without its optimiser
+    (`shipped.warm_start`) starts model and EMA from those weights at that step, with a fresh
+    Adam: the same config, continued, but not the bits of one unbroken run.
     `compile`: see the module's docstring.
     """
     meta = run_meta(config, seed, meta)
@@ -153,7 +156,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
             diff = config_diff(state["meta"], meta)
             if diff:
                 raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
-        elif _without_steps(state["meta"]) != _without_steps(meta) or state["step"] > config.steps:
+        elif without_steps(state["meta"]) != without_steps(meta) or state["step"] > config.steps:
             raise ArtifactMismatch(f"{source} is not a shorter run of this config")
         model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])
@@ -162,6 +165,10 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         held = [tuple(h) for h in state.get("held_out_losses", [])]
         rng.bit_generator.state = state["numpy_rng"]
         gen.set_state(state["torch_rng"])
+    elif warm_from is not None:
+        weights, step = warm_from
+        model.load_state_dict(weights)
+        ema.load_state_dict(weights)
     else:  # fail fast: one forward and backward pass before the long loop
         loss_of(draw(np.random.default_rng(0), 2), None, loss_fn).backward()  # not compiled: B = 2 once
         model.zero_grad(set_to_none=True)

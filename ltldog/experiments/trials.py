@@ -6,6 +6,7 @@ table cell is the mean +- std over groups.
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -17,6 +18,7 @@ from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula
 from . import maze_planning as mp
 from .artifacts import build_lock
+from .configs import C2Config
 
 SEED_COLUMNS = ("seed", "starts_seed", "noise_seed")  # the root seed and the streams of a row's starts and noise
 PLAN_METRICS = ("wall_cross", "goal_reached")
@@ -31,18 +33,19 @@ def metric_names(*, formulas: bool = True, controller: bool = True) -> tuple[str
 
 
 def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | None, *,
-                  controller: str | None = "C1", stride: int = 1,
+                  controller: str | None = "C1", stride: int = 1, c2: C2Config = C2Config(),
                   progress: bool = False) -> dict[str, np.ndarray]:
     """Per-trial metrics of world plans (B, H, 4): satisfaction of each row's formula in the
     plan and in its rollout (exact LTLf and the authors' DTL reading), wall crossing, goal
     reaching, and the rollout's unconstrained reward. No formulas: only the plan checks;
-    no controller: no rollout."""
+    no controller: no rollout; `c2`: controller C2's law."""
     out = {"wall_cross": mp.crosses_wall(maze, plans), "goal_reached": mp.reaches_goal(maze, plans)}
     if formulas is not None:
         sat = mp.satisfaction(maze, plans, formulas)
         out.update(planning_sat=sat["exact"], planning_sat_dtl=sat["dtl"])
     if controller is not None:
-        executed = mp.execute(maze, plans, controller, stride=stride, progress=progress)
+        gains = dataclasses.asdict(c2) if controller == "C2" else None
+        executed = mp.execute(maze, plans, controller, stride=stride, gains=gains, progress=progress)
         out["reward"] = np.array([r.total_reward for r in executed], dtype=float)
         if formulas is not None:
             rolled = mp.satisfaction(maze, np.stack([r.states for r in executed]), formulas)

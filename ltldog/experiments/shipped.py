@@ -1,0 +1,127 @@
+"""Trained weights kept in the repository: 16-bit EMA copies of cached models, with a manifest.
+
+A shelf is a folder holding `manifest.json` and one `<folder name>.pt` per model, named after
+the cache folder it came from (`diffuser-large-<hash>`: the hash is the model's config key).
+`ltldog/weights/` is the shelf the pipeline uses by default: `ensure_planner` restores a model
+from it, instead of training, when the key matches (set `LTLDOG_SHIPPED=0` to train anyway).
+`benchmarks/state/` is the shelf of trainings still under way: a run that is longer than one
+session goes on from its latest shelved EMA weights (`warm_start`).
+
+A shelved file is the cache's `model.pt` with the EMA weights in float16 and the losses
+thinned; restoring it writes a float32 `model.pt` back into the cache (atomically), so all
+later loading is the ordinary path. The manifest records per file its config identity, the
+steps, the hardware and command that trained it, its checks (e.g. reach / cross) and sha256.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+
+import torch
+
+from ..integrity import digest, verified_file
+from ..paths import REPO
+from .configs import config_hash
+from .train import without_steps
+
+WEIGHTS = REPO / "ltldog" / "weights"
+TRAINING_STATE = REPO / "benchmarks" / "state"
+
+
+def enabled() -> bool:
+    """Whether shipped weights are used (`LTLDOG_SHIPPED`, default "1")."""
+    return os.environ.get("LTLDOG_SHIPPED", "1").strip().lower() not in ("0", "false", "no")
+
+
+def manifest(shelf: Path | None = None) -> dict[str, dict]:
+    """{file name: entry} of `shelf` (default: the shipped weights; {} when it has none)."""
+    path = Path(shelf or WEIGHTS) / "manifest.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def _write_manifest(shelf: Path, entries: dict[str, dict]) -> None:
+    with verified_file(Path(shelf) / "manifest.json") as tmp:
+        tmp.write_text(json.dumps(dict(sorted(entries.items())), indent=1, sort_keys=True) + "\n")
+    Path(shelf, "manifest.json.check.json").unlink(missing_ok=True)  # the manifest's own sha256s suffice
+
+
+def shelved(folder_name: str, shelf: Path | None = None) -> Path | None:
+    """The shelved file of cache folder `folder_name`, or None if there is none or it does not
+    match its manifest entry (a damaged file is reported, never used)."""
+    shelf = shelf or WEIGHTS
+    entry = manifest(shelf).get(f"{folder_name}.pt")
+    path = Path(shelf) / f"{folder_name}.pt"
+    if entry is None or not path.exists():
+        return None
+    if digest(path)["sha256"] != entry["sha256"]:
+        import warnings
+        warnings.warn(f"shipped weights {path} do not match {Path(shelf) / 'manifest.json'}; ignoring them")
+        return None
+    return path
+
+
+def shelve(model_path: Path, shelf: Path | None = None, *, command: str, checks: dict | None = None,
+           hardware: str | None = None, note: str = "") -> Path:
+    """Put a cache `model.pt` on `shelf` as `<its folder name>.pt` (EMA in float16, every 10th
+    loss kept) and record it in the manifest, replacing other lengths of the same training;
+    returns the shelved path."""
+    shelf = shelf or WEIGHTS
+    model_path = Path(model_path)
+    state = torch.load(model_path, weights_only=True)
+    small = {**state, "ema": {k: v.half() if v.is_floating_point() else v for k, v in state["ema"].items()},
+             "losses": list(state["losses"])[9::10], "losses_every": 10}
+    name = f"{model_path.parent.name}.pt"
+    with verified_file(Path(shelf) / name) as tmp:
+        torch.save(small, tmp)
+    Path(shelf, f"{name}.check.json").unlink(missing_ok=True)  # the manifest holds its sha256
+    config = state["config"]
+    entries = {k: e for k, e in manifest(shelf).items()  # a shelf keeps one length of a training
+               if k == name or length_free(e["identity"]) != length_free(config)}
+    for old in set(manifest(shelf)) - set(entries):
+        Path(shelf, old).unlink(missing_ok=True)
+    entries[name] = {"kind": config.get("kind"), "maze": config.get("maze"), "identity": config,
+                     "steps": config["train"]["steps"], "command": command, "checks": checks or {},
+                     "hardware": hardware or f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+                     "note": note, **digest(Path(shelf) / name)}
+    _write_manifest(shelf, entries)
+    return Path(shelf) / name
+
+
+def restore(folder: Path, shelf: Path | None = None) -> bool:
+    """Write the shelved weights of cache `folder` as `folder/model.pt` (float32); False if
+    `shelf` (default: the shipped weights) has none for it."""
+    path = shelved(Path(folder).name, shelf)
+    if path is None:
+        return False
+    state = torch.load(path, weights_only=True)
+    state["ema"] = {k: v.float() if v.is_floating_point() else v for k, v in state["ema"].items()}
+    state["shipped"] = str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
+    with verified_file(Path(folder) / "model.pt") as tmp:
+        torch.save(state, tmp)
+    return True
+
+
+def length_free(identity: dict) -> str:
+    """The config key of `identity` with every training length removed: two models equal
+    under it are the same training stopped at different steps."""
+    return config_hash(without_steps(identity))
+
+
+def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:
+    """The shelved file on `shelf` (default: the trainings under way) of the longest training
+    of at most `identity`'s steps that is otherwise `identity`, or None: a run longer than one
+    session goes on from it."""
+    shelf = shelf or TRAINING_STATE
+    best, best_steps, base = None, -1, length_free(identity)
+    steps = identity["train"]["steps"]
+    for name, entry in manifest(shelf).items():
+        if length_free(entry["identity"]) != base:
+            continue
+        if best_steps < entry["steps"] <= steps and shelved(name[:-3], shelf) is not None:
+            best, best_steps = Path(shelf) / name, entry["steps"]
+    return best
+
+
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "shelved", "warm_start"]

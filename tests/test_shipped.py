@@ -1,0 +1,83 @@
+"""Shipped weights: restored instead of trained when their key matches, never when damaged or
+switched off; a shelved shorter training warm-starts a longer one."""
+import shutil
+
+import pytest
+import torch
+
+from ltldog.experiments import planner as planner_module
+from ltldog.experiments import shipped
+from ltldog.experiments.planner import ensure_planner, planner_folder
+from ltldog.experiments.profiles import get_profile
+
+SMOKE = get_profile("smoke")
+
+
+@pytest.fixture(scope="module")
+def first(tmp_path_factory):
+    """A smoke U-Maze planner trained in one cache and put on a shelf."""
+    root = tmp_path_factory.mktemp("first")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("LTLDOG_ARTIFACTS", str(root / "cache"))
+        planner = ensure_planner(SMOKE, "umaze", progress=False)
+        folder, _ = planner_folder(SMOKE, "umaze")
+        shipped.shelve(folder / "model.pt", root / "shelf", command="test", checks={"reach": 1.0})
+    return planner, root
+
+
+@pytest.fixture
+def trained(first, tmp_path, monkeypatch):
+    """The shelf copied, and a second cache holding the dataset but no model."""
+    planner, root = first
+    shelf = shutil.copytree(root / "shelf", tmp_path / "shelf")
+    shutil.copytree(root / "cache", tmp_path / "cache", ignore=shutil.ignore_patterns("models", ".locks"))
+    monkeypatch.setattr(shipped, "WEIGHTS", shelf)
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    return planner, next(shelf.glob("diffuser-*.pt"))
+
+
+def no_training(*args, **kwargs):
+    raise AssertionError("trained although shipped weights match")
+
+
+def test_matching_shipped_weights_are_restored_instead_of_trained(trained, monkeypatch):
+    original, path = trained
+    entry = shipped.manifest()[path.name]
+    assert entry["maze"] == "umaze" and entry["kind"] == "diffuser" and entry["checks"] == {"reach": 1.0}
+    assert all(v.dtype == torch.float16 for v in torch.load(path, weights_only=True)["ema"].values()
+               if v.is_floating_point())
+    monkeypatch.setattr(planner_module, "_train_planner", no_training)
+    restored = ensure_planner(SMOKE, "umaze", progress=False)
+    for (name, a), b in zip(original.diffusion.state_dict().items(), restored.diffusion.state_dict().values()):
+        assert b.dtype == a.dtype, name
+        torch.testing.assert_close(b, a.half().to(a.dtype), rtol=0, atol=0)
+    assert restored.identity == original.identity
+
+
+def test_damaged_or_switched_off_shipped_weights_are_not_used(trained, monkeypatch):
+    _, path = trained
+    trainings = []
+    monkeypatch.setattr(planner_module, "_train_planner", lambda *a, **k: trainings.append(1) or no_training())
+    monkeypatch.setenv("LTLDOG_SHIPPED", "0")
+    with pytest.raises(AssertionError):
+        ensure_planner(SMOKE, "umaze", progress=False)
+    monkeypatch.delenv("LTLDOG_SHIPPED")
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.warns(UserWarning, match="do not match"), pytest.raises(AssertionError):
+        ensure_planner(SMOKE, "umaze", progress=False)
+    assert trainings == [1, 1]
+
+
+def test_a_shelved_shorter_training_warm_starts_a_longer_one(trained, monkeypatch):
+    original, path = trained
+    monkeypatch.setattr(shipped, "TRAINING_STATE", path.parent)
+    monkeypatch.setattr(shipped, "WEIGHTS", path.parent / "none")
+    steps = original.identity["train"]["steps"]
+    longer = SMOKE.override(planner_train={"steps": {**SMOKE.planner_train.steps, "umaze": steps + 10}})
+    ensure_planner(longer, "umaze", progress=False)
+    folder, _ = planner_folder(longer, "umaze")
+    run = torch.load(folder / "train.pt", weights_only=True)
+    assert run["step"] == steps + 10 and len(run["losses"]) == 10  # went on from the shelved step
+    assert torch.load(folder / "model.pt", weights_only=True)["warm_start"] == path.name

@@ -7,8 +7,10 @@ STAMP := $(VENV)/.installed
 
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+
 .DELETE_ON_ERROR:
 
 help:
@@ -27,6 +29,7 @@ help:
 	@echo "make table6  Table VI (U-Maze: classifier guidance against LTLDoG-R)"
 	@echo "make fig-maze2d-avoidance  plans of the four methods around the blocks"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
+	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
 
@@ -47,6 +50,12 @@ bench: $(STAMP)
 
 bench-data: $(STAMP)
 	$(PY) benchmarks/bench_data.py
+
+# The shipped planners (ltldog/weights/): trained from scratch for PROFILE (what the cache
+# lacks), checked (100 random starts: reach, cross) and written as 16-bit EMA weights with
+# their manifest; `make table3` restores them instead of training when their keys match.
+planners: $(STAMP)
+	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS)
 
 # The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
 pusht-demos: $(STAMP)
@@ -78,7 +87,6 @@ results/notebooks/%_$(PROFILE).ipynb: build/%.ipynb $(PACKAGE)
 # The planners and value models a table needs, trained before its notebook runs in WORKERS
 # one-thread processes, longest first (a second process does more than a second thread).
 WORKERS ?= $(shell nproc 2>/dev/null || echo 1)
-TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 $(TABLE_ARTIFACTS): artifacts-%: $(STAMP)
 	$(PY) -m ltldog.experiments.build $* $(EXTRA_JOBS_$*) --profile $(PROFILE) --workers $(WORKERS)
 

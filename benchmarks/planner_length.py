@@ -2,28 +2,31 @@
 random starts (goal reached, wall crossed, 95% Wilson intervals) against wall-clock training time.
 
     python benchmarks/planner_length.py MAZE [--planner F=V ...] [--train F=V ...]
-        [--every 1000] [--minutes 30] [--starts 100]
+        [--every 1000] [--minutes 30] [--starts 100] [--shelve]
     e.g. ... large --planner stride=16 --train batch_size=256 bf16=0
 
 The laptop profile with the named planner / planner_train fields changed trains in steps of
 `--every` through the artifact cache: each length is its own cached planner, and a longer one
 goes on from the shorter one's checkpoint (`train.shorter_run`), so the study resumes where an
 interrupted run stopped and costs one training of the longest length. Prints one markdown row
-per length until `--minutes` of training have been spent.
+per length until `--minutes` of training have been spent. `--shelve` keeps the latest length's
+EMA weights on `benchmarks/state/` (`ltldog.experiments.shipped`): a fresh clone (a later
+session) goes on from there instead of from step 0.
 """
 from __future__ import annotations
 
 import argparse
 import ast
-import math
+import sys
 import time
 
 import numpy as np
 import torch
 
 from ltldog.experiments import maze_planning as mp
+from ltldog.experiments import shipped
 from ltldog.experiments.artifacts import ensure_dataset
-from ltldog.experiments.planner import ensure_planner, planner_folder
+from ltldog.experiments.planner import ensure_planner, planner_folder, planner_identity
 from ltldog.experiments.profiles import get_profile
 
 
@@ -37,14 +40,6 @@ def fields(pairs: list[str]) -> dict:
     return out
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95% Wilson score interval of a proportion k / n, in percent."""
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("maze")
@@ -53,6 +48,7 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=1000)
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--starts", type=int, default=100)
+    ap.add_argument("--shelve", action="store_true", help="keep each length's EMA weights on benchmarks/state")
     args = ap.parse_args()
     base = get_profile("laptop").override(planner=fields(args.planner), planner_train=fields(args.train))
     print(f"{args.maze}: planner {fields(args.planner)}, training {fields(args.train)}, "
@@ -60,23 +56,32 @@ def main() -> None:
     print("| steps | training minutes (cumulative) | windows seen | last-50 loss | held-out loss | "
           "reach goal % [95%] | cross a wall % [95%] |\n|---|---|---|---|---|---|---|")
     ensure_dataset(base, args.maze, progress=False)  # generated once, not counted as training
+    at = lambda steps: base.override(planner_train={  # noqa: E731
+        "steps": {**base.planner_train.steps, args.maze: steps}, "checkpoint_every": args.every,
+        "eval_every": args.every})
     spent, steps = 0.0, 0
+    kept = shipped.warm_start(planner_identity(at(10**9), args.maze)) if args.shelve else None
+    if kept is not None:  # a shelved length of this study: go on from it
+        entry = shipped.manifest(shipped.TRAINING_STATE)[kept.name]
+        steps, spent = entry["steps"], 60 * entry["checks"]["training_minutes"]
+        print(f"going on from {kept} ({steps} steps, {spent / 60:.1f} min)\n")
     while spent < 60 * args.minutes:
         steps += args.every
-        profile = base.override(planner_train={"steps": {**base.planner_train.steps, args.maze: steps},
-                                               "checkpoint_every": args.every, "eval_every": args.every})
+        profile = at(steps)
         tic = time.perf_counter()
         planner = ensure_planner(profile, args.maze, progress=False)
         spent += time.perf_counter() - tic
         state = torch.load(planner_folder(profile, args.maze)[0] / "model.pt", weights_only=True)
-        starts = mp.random_starts(planner.maze, args.starts, seed=1)
-        plans = planner.plan(starts, seed=0)
-        reach, cross = mp.reaches_goal(planner.maze, plans), mp.crosses_wall(planner.maze, plans)
-        r, c = wilson(int(reach.sum()), len(plans)), wilson(int(cross.sum()), len(plans))
+        check = mp.plan_check(planner, args.starts)
+        if args.shelve:  # the latest length, for a later session to go on from
+            shipped.shelve(planner_folder(profile, args.maze)[0] / "model.pt", shipped.TRAINING_STATE,
+                           command=f"python benchmarks/planner_length.py {' '.join(sys.argv[1:])}",
+                           checks={**check, "training_minutes": round(spent / 60, 2)})
         held = state["held_out_losses"][-1][1] if state["held_out_losses"] else float("nan")
+        r, c = check["reach_ci"], check["cross_ci"]
         print(f"| {steps} | {spent / 60:.1f} | {steps * profile.planner_train.batch_size:,} | "
-              f"{np.mean(state['losses'][-50:]):.4f} | {held:.4f} | {100 * reach.mean():.0f} [{r[0]:.0f}, {r[1]:.0f}] | "
-              f"{100 * cross.mean():.0f} [{c[0]:.0f}, {c[1]:.0f}] |", flush=True)
+              f"{np.mean(state['losses'][-50:]):.4f} | {held:.4f} | {check['reach']:.0f} [{r[0]:.0f}, {r[1]:.0f}] | "
+              f"{check['cross']:.0f} [{c[0]:.0f}, {c[1]:.0f}] |", flush=True)
 
 
 if __name__ == "__main__":

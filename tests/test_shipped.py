@@ -81,3 +81,15 @@ def test_a_shelved_shorter_training_warm_starts_a_longer_one(trained, monkeypatc
     run = torch.load(folder / "train.pt", weights_only=True)
     assert run["step"] == steps + 10 and len(run["losses"]) == 10  # went on from the shelved step
     assert torch.load(folder / "model.pt", weights_only=True)["warm_start"] == path.name
+
+
+def test_ship_planners_trains_checks_and_shelves(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")  # ship_planners switches it off; restored after the test
+    monkeypatch.setattr(shipped, "WEIGHTS", tmp_path / "weights")
+    out = shipped.ship_planners("smoke", ["umaze"], workers=1, command="make planners PROFILE=smoke")
+    entry = out["umaze"]
+    assert (tmp_path / "weights" / entry["file"]).exists() and entry["command"] == "make planners PROFILE=smoke"
+    assert 0 <= entry["checks"]["cross"] <= 100 and entry["checks"]["trained_here"] is True
+    assert entry["identity"] == planner_folder(SMOKE, "umaze")[1]
+    assert entry["file"] == f"{planner_folder(SMOKE, 'umaze')[0].name}.pt"

@@ -29,6 +29,25 @@ def reaches_goal(maze: Maze, plans: np.ndarray, radius: float = 0.5) -> np.ndarr
     return np.linalg.norm(plans[:, -2, :2] - maze.goal_xy, axis=-1) <= radius
 
 
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a proportion k / n, in percent."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
+
+
+def plan_check(planner, n_starts: int = 100, seed: int = 1) -> dict[str, float | list[float]]:
+    """Unguided plans of a `Planner` from `n_starts` random starts: the share reaching the goal
+    and crossing a wall, in percent, with 95% Wilson intervals."""
+    plans = planner.plan(random_starts(planner.maze, n_starts, seed=seed), seed=0)
+    out = {}
+    for name, hits in (("reach", reaches_goal(planner.maze, plans)), ("cross", crosses_wall(planner.maze, plans))):
+        out[name] = round(100 * float(hits.mean()), 1)
+        out[f"{name}_ci"] = [round(v, 1) for v in wilson(int(hits.sum()), len(hits))]
+    return out
+
+
 def satisfaction(maze: Maze, trajectories: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.ndarray]:
     """Per-trajectory verdicts: exact LTLf (`exact`) and the authors' DTL reading (`dtl`, value > 0)."""
     props = list(maze.regions)

@@ -14,10 +14,13 @@ steps, the hardware and command that trained it, its checks (e.g. reach / cross)
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
+import time
 from pathlib import Path
+from typing import Sequence
 
 import torch
 
@@ -124,4 +127,42 @@ def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:
     return best
 
 
-__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "shelved", "warm_start"]
+def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str) -> dict[str, dict]:
+    """Train the profile's planners for `mazes` without shipped weights (missing cache entries
+    only), check each (`maze_planning.plan_check`) and put it on the shipped shelf; returns
+    {maze: its manifest entry}. The wall time of the whole build goes into each entry."""
+    from . import maze_planning as mp
+    from .build import build
+    from .planner import ensure_planner, planner_folder
+    from .profiles import get_profile
+
+    os.environ["LTLDOG_SHIPPED"] = "0"  # inherited by the build's worker processes
+    tic = time.perf_counter()
+    built = build(profile_name, [f"planner:{m}" for m in mazes], workers=workers)
+    minutes = (time.perf_counter() - tic) / 60
+    profile, out = get_profile(profile_name), {}
+    for maze_name in mazes:
+        planner = ensure_planner(profile, maze_name, progress=False)
+        checks = {**mp.plan_check(planner, profile.evaluation.starts), "build_minutes": round(minutes, 1),
+                  "trained_here": f"planner:{maze_name}" in built}
+        path = shelve(planner_folder(profile, maze_name)[0] / "model.pt", command=command, checks=checks)
+        out[maze_name] = {"file": path.name, **manifest()[path.name]}
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="Train, check and ship the planners of a profile (ltldog/weights/).")
+    ap.add_argument("--profile", default="laptop")
+    ap.add_argument("--mazes", nargs="+", default=["umaze", "medium", "large"])
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    args = ap.parse_args(argv)
+    command = f"make planners PROFILE={args.profile}"
+    for maze_name, entry in ship_planners(args.profile, args.mazes, workers=args.workers, command=command).items():
+        print(f"{maze_name}: {entry['checks']} -> ltldog/weights/{entry['file']} ({entry['size'] / 1e6:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()
+
+
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "shelved", "warm_start"]

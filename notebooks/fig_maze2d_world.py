@@ -48,7 +48,7 @@ P = get_profile(profile)
 # ## Data: one stream per maze
 
 # %%
-streams = {name: ensure_dataset(P, name, seed) for name in maze2d.NAMES}
+streams = {name: ensure_dataset(P, name, seed, progress=False) for name in maze2d.NAMES}
 for name, stream in streams.items():
     print(f"{name:>6}: {len(stream):>9,} steps, {len(stream.episodes()):>6,} goals pursued")
 

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from ..envs.control import WaypointController
 from ..envs.maze2d import Maze

@@ -45,7 +45,7 @@ def _expert_job(args) -> dict:
 def _run(job, tasks: list, workers: int, desc: str, stop=None) -> list[dict]:
     from multiprocessing import get_context
 
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     done = []
     pool = get_context("spawn").Pool(workers) if workers > 1 else None

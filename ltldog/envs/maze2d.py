@@ -19,6 +19,8 @@ does and the authors' regions sit where they sat relative to the data.
 """
 from __future__ import annotations
 
+import contextlib
+import io
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -163,7 +165,8 @@ class Maze:
 
     def env(self, seed: int | None = None, **kwargs):
         """A gymnasium PointMaze env with D4RL's goal and sparse reward (`D4RLTask`)."""
-        import gymnasium_robotics  # registers PointMaze_* (imported here: it is slow and noisy)
+        with contextlib.redirect_stderr(io.StringIO()):  # its import prints a notice about Adroit envs
+            import gymnasium_robotics  # registers PointMaze_* (imported here: it is slow)
 
         gym.register_envs(gymnasium_robotics)
         base = gym.make(self.env_id, continuing_task=True, reset_target=False,

@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from typing import Sequence
 
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from ..integrity import sound
 from ..models.regressor import POOLS

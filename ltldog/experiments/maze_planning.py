@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from ..envs.control import rollout
 from ..envs.maze2d import Maze

@@ -10,11 +10,12 @@ from .profiles import Profile
 @dataclass
 class Run:
     """What every table function of a run shares; `planner(maze_name)` is loaded (or trained)
-    once per run."""
+    once per run. `progress`: progress bars (off by default, so executed notebooks hold
+    results, not bar fragments; the artifact builds of `make` show their own)."""
     profile: Profile
     seed: int = 0
     device: str = "cpu"
-    progress: bool = True
+    progress: bool = False
     _planners: dict = field(default_factory=dict, repr=False)
 
     def planner(self, maze_name: str) -> Planner:

@@ -24,7 +24,7 @@ from typing import TypeVar
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .. import __version__
 from ..data.windows import endpoint_conditions

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .. import __version__
 from ..data.windows import ACTION_DIM, TRANSITION_DIM, WindowDataset, endpoint_conditions

@@ -11,7 +11,7 @@ SafeDiffuser differ only in the guide object.
 from __future__ import annotations
 
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from ..models.diffusion import Cond, GaussianDiffusion, apply_conditioning
 

@@ -7,7 +7,7 @@ import pandas as pd
 import papermill
 import pytest
 
-from ltldog.paths import FIGURES, NOTEBOOKS, RESULTS
+from ltldog.paths import FIGURES, NOTEBOOKS, REPO, RESULTS
 
 TIDY = ["env", "method", "formulas", "metric", "mean", "std", "n_groups", "seed"]
 OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
@@ -24,6 +24,7 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
 }
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))
+NOISE = ("it/s]", "s/it]", "%|", "Tqdm", "Warning:")  # progress-bar fragments and warnings in an output
 
 
 def test_there_are_notebooks():
@@ -57,8 +58,11 @@ def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch, shared_
         assert list(pd.read_csv(RESULTS / name).columns[: len(TIDY)]) == TIDY
     for name in figures:
         assert (FIGURES / name).stat().st_mtime >= started, f"{source.stem} did not write {name}"
-    shown = [o for c in executed.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {})]
-    assert shown, f"{source.stem} shows no figure inline"
+    outputs = [o for c in executed.cells for o in c.get("outputs", [])]
+    assert any("image/png" in o.get("data", {}) for o in outputs), f"{source.stem} shows no figure inline"
+    texts = [o.get("text", "") for o in outputs if o.get("output_type") == "stream"]
+    noise = [t for t in texts if any(mark in t for mark in NOISE + (str(tmp_path), str(REPO)))]
+    assert not noise, f"{source.stem} prints progress bars, warnings or local paths: {noise[:2]}"
 
 
 def test_every_notebook_has_its_outputs_listed():

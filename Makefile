@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -32,6 +32,7 @@ help:
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
+	@echo "make readme  rewrite README.md's results block from the committed CSVs"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
 
 venv: $(STAMP)
@@ -135,6 +136,10 @@ fig-maze2d-avoidance: results/notebooks/fig_maze2d_avoidance_$(PROFILE).ipynb
 REPORT := results/report$(if $(filter-out laptop,$(PROFILE)),_$(PROFILE)).html
 report: $(STAMP)
 	$(PY) -m ltldog.experiments.report_page --profile $(PROFILE) --out $(REPORT)
+
+# README.md's results block, rewritten from the committed CSVs (a test fails when they disagree).
+readme: $(STAMP)
+	$(PY) -m ltldog.experiments.readme_tables
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:

@@ -1,4 +1,4 @@
-"""Pictures: Maze2d mazes with walls, regions, the goal and trajectories (matplotlib)."""
+"""Pictures: Maze2d mazes (walls, regions, goal, trajectories) and the PushT world (matplotlib)."""
 from __future__ import annotations
 
 from typing import Mapping, Sequence

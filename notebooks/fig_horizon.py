@@ -22,7 +22,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
+device = "cpu"  # where plans are sampled, e.g. "cuda"
 horizons = None  # None: the profile's U-Maze horizon times 1/2, 1 and 3/2
 methods = ["diffuser", "ltldog_s", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's

@@ -25,7 +25,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
+device = "cpu"  # where plans are sampled, e.g. "cuda"
 methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool",
            "ltldog_r_flatten"]  # last three: the project's variant, the mean-pooled ablation, the authors' value net
 n_groups = None  # groups of trials; None: the profile's

@@ -28,7 +28,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
+device = "cpu"  # where plans are sampled, e.g. "cuda"
 mazes = ["umaze", "medium", "large"]
 methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
 pooling_ablation = False  # True: add LTLDoG-R with a mean-pooled value net (`make table3 POOLING_ABLATION=1`)

@@ -20,7 +20,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
+device = "cpu"  # where plans are sampled, e.g. "cuda"
 methods = ["diffuser", "classifier", "ltldog_r"]
 n_trials = None  # trials per formula (= groups); None: the profile's
 

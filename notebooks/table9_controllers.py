@@ -20,7 +20,7 @@
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
-device = "cpu"  # where plans are sampled, e.g. "cuda" (untested here: no GPU was lent)
+device = "cpu"  # where plans are sampled, e.g. "cuda"
 methods = ["diffuser", "safediffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute", "ltldog_r_meanpool",
            "ltldog_r_flatten"]
 n_groups = None

@@ -1,1 +1,1 @@
-"""Simulated worlds: Maze2d (gymnasium-robotics PointMaze) and, later, PushT."""
+"""Simulated worlds: Maze2d (gymnasium-robotics PointMaze) and PushT (gym-pusht, a batched pymunk model)."""

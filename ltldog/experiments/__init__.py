@@ -1,1 +1,1 @@
-"""Profiles, the artifact cache and (later) evaluation runners and aggregation."""
+"""The experiment layer: profiles and cache keys, the artifact cache, training, the Planner, methods, value models, trials, tables and reports."""

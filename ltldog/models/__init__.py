@@ -1,1 +1,1 @@
-"""Networks: temporal U-Net, DDPM; later the regressor and classifier."""
+"""Networks: the temporal U-Net, the DDPM, the R-GCN value network (regressor and classifier)."""

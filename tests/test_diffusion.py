@@ -199,3 +199,26 @@ def test_a_perfect_network_recovers_x0_under_each_parameterization(prediction):
     assert d.loss(x0, {}, generator=torch.Generator().manual_seed(0)) >= 0
     with pytest.raises(ValueError, match="prediction"):
         GaussianDiffusion(Oracle(), knots=16, observation_dim=4, action_dim=2, n_diffusion_steps=10, prediction="y")
+
+
+def test_map_features_read_the_walls_around_a_position():
+    """A knot at a cell centre sees exactly its 3 x 3 neighbourhood of the maze map (outside
+    the map counts as wall) and a zero in-cell offset; the planner with them plans."""
+    import numpy as np
+
+    from ltldog.data.windows import MAZE2D_FIELDS, Normalizer
+    from ltldog.envs import maze2d
+    from ltldog.models.map_features import MapFeatures
+
+    maze = maze2d.make("umaze")
+    low, high = np.array([-2.0, -2.0]), np.array([2.0, 2.0])
+    features = MapFeatures(torch.nn.Identity(), maze.map, MAZE2D_FIELDS["position"], low, high)
+    normalizer = Normalizer(np.r_[-1, -1, low, -1, -1], np.r_[1, 1, high, 1, 1], MAZE2D_FIELDS)
+    for cell in [(1, 1), (2, 1), (3, 3)]:
+        xy = maze.cell_to_xy(*cell)
+        x = torch.tensor(normalizer.normalize(np.r_[0, 0, xy, 0, 0]), dtype=torch.float32)[None, None]
+        out = features.features(x)[0, 0]
+        padded = np.pad(maze.map != 0, 1, constant_values=True)
+        expected = padded[cell[0]:cell[0] + 3, cell[1]:cell[1] + 3].ravel()
+        assert out[:9].numpy().astype(bool).tolist() == expected.tolist(), cell
+        torch.testing.assert_close(out[9:], torch.zeros(2), atol=1e-5, rtol=0)

@@ -40,13 +40,16 @@ class PlannerConfig:
     """Diffuser (reference/official-code.md §2): `horizon_steps` raw environment steps per
     plan; the network plans `knots = horizon_steps // stride` of them; the temporal U-Net
     (`dim`, `dim_mults`); the DDPM's `n_diffusion_steps` and what its network predicts:
-    x0 (the authors' Maze2d Diffuser), epsilon or v."""
+    x0 (the authors' Maze2d Diffuser), epsilon or v. `map_features` (this project's option,
+    not the authors'): the network also reads, per knot, the walls around its noisy position
+    (`ltldog.models.map_features`)."""
     horizon_steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(256, 384, 512))
     stride: int = 1
     dim: int = 32
     dim_mults: tuple[int, ...] = (1, 4, 8)
     n_diffusion_steps: int = 256
     prediction: str = "x0"
+    map_features: bool = False
 
     @property
     def knots(self) -> int:

@@ -25,6 +25,7 @@ from ..guidance import Guide, sample
 from ..integrity import usable, verified_file
 from ..ltl import Formula, evaluate
 from ..models.diffusion import Cond, GaussianDiffusion
+from ..models.map_features import N_FEATURES as N_MAP_FEATURES, MapFeatures
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from . import seeds, shipped
@@ -121,9 +122,18 @@ class Planner:
         return np.concatenate(out)
 
 
-def build_diffusion(config: PlannerConfig) -> GaussianDiffusion:
-    """The untrained Diffuser of a resolved planner config."""
-    net = TemporalUnet(transition_dim=TRANSITION_DIM, dim=config.dim, dim_mults=tuple(config.dim_mults))
+def build_diffusion(config: PlannerConfig, maze: Maze | None = None,
+                    normalizer: Normalizer | None = None) -> GaussianDiffusion:
+    """The untrained Diffuser of a resolved planner config (with `map_features`, of `maze`,
+    reading positions through `normalizer`)."""
+    extra = N_MAP_FEATURES if config.map_features else 0
+    net = TemporalUnet(transition_dim=TRANSITION_DIM, dim=config.dim, dim_mults=tuple(config.dim_mults),
+                       extra_inputs=extra)
+    if config.map_features:
+        if maze is None or normalizer is None:
+            raise ValueError("a planner with map_features needs its maze and normalizer")
+        position = normalizer["position"]
+        net = MapFeatures(net, maze.map, normalizer.fields["position"], position.low, position.high)
     return GaussianDiffusion(net, knots=config.knots, observation_dim=OBS_DIM, action_dim=ACTION_DIM,
                              n_diffusion_steps=config.n_diffusion_steps, prediction=config.prediction)
 
@@ -162,9 +172,10 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     config = for_maze(profile.planner, maze_name)
     tc = for_maze(profile.planner_train, maze_name)
     stream = ensure_dataset(profile, maze_name, seed, progress=progress)
-    dataset = WindowDataset(stream, maze2d.make(maze_name), config.knots, config.stride)
+    maze = maze2d.make(maze_name)
+    dataset = WindowDataset(stream, maze, config.knots, config.stride)
     train_index, held_out = dataset.split()
-    diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config))
+    diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config, maze, dataset.normalizer))
     meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
     extend = shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta)
     resumable = extend is not None or (folder / "train.pt").exists()
@@ -197,9 +208,10 @@ def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: di
     state = load_checkpoint(path, identity, rebuild=rebuild)
     stored = state["config"]
     config = PlannerConfig(**{k: v for k, v in stored["planner"].items() if k != "type"})
-    diffusion = build_diffusion(dataclasses.replace(config, dim_mults=tuple(config.dim_mults)))
+    normalizer, maze = Normalizer.from_state_dict(state["normalizer"]), maze2d.make(stored["maze"])
+    diffusion = build_diffusion(dataclasses.replace(config, dim_mults=tuple(config.dim_mults)), maze, normalizer)
     diffusion.load_state_dict(state["ema"])
-    return Planner(diffusion, Normalizer.from_state_dict(state["normalizer"]), maze2d.make(stored["maze"]),
+    return Planner(diffusion, normalizer, maze,
                    sampling, stride=state["stride"], max_knot_step=state["max_knot_step"], identity=stored,
                    device=device)
 

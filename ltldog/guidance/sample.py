@@ -40,10 +40,15 @@ def timesteps(n_diffusion_steps: int, sampling_steps: int | None = None) -> list
 
 def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None, *,
            sampling_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
-           progress: bool = False, desc: str = "reverse diffusion") -> torch.Tensor:
-    """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim))."""
-    first = next(iter(cond.values()))
-    B, device = first.shape[0], first.device
+           progress: bool = False, desc: str = "reverse diffusion", batch: int | None = None) -> torch.Tensor:
+    """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim)), or
+    `batch` when nothing is pinned (Diffusion Policy: `cond` = {}, the observations bound
+    to the network by `diffusion.bound`)."""
+    first = next(iter(cond.values()), None)
+    if first is None and batch is None:
+        raise ValueError("sample needs `batch` when `cond` pins nothing")
+    B = first.shape[0] if first is not None else batch
+    device = first.device if first is not None else next(diffusion.parameters()).device
     shape = (B, diffusion.knots, diffusion.transition_dim)
     x = apply_conditioning(torch.randn(shape, device=device, generator=generator), cond,
                            diffusion.action_dim)

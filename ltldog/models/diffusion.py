@@ -7,6 +7,8 @@ to the observations it pins, e.g. {0: start (B, obs_dim), H - 1: goal (B, obs_di
 """
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
 
@@ -63,6 +65,17 @@ class GaussianDiffusion(nn.Module):
 
         for name, table in noise_schedule(n_diffusion_steps).items():
             self.register_buffer(name, table)
+
+    def bound(self, condition: torch.Tensor) -> "GaussianDiffusion":
+        """This diffusion with a conditional network's global condition (B, cond_dim) fixed
+        (Diffusion Policy's observations): a view sharing the weights, whose `loss`,
+        `predict_x0` and the reverse loop see `model(x, t) = model(x, t, condition)`."""
+        from .conditional_unet import BoundCondition
+
+        view = copy.copy(self)
+        view._modules = dict(self._modules)  # the copy's own module table; parameters shared
+        view.model = BoundCondition(self.model, condition)
+        return view
 
     # --- training ------------------------------------------------------------------------
     def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:

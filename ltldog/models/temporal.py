@@ -29,9 +29,10 @@ class ResidualTemporalBlock(nn.Module):
 
 class TemporalUnet(nn.Module):
     def __init__(self, *, transition_dim: int, dim: int = 32, dim_mults: tuple[int, ...] = (1, 4, 8),
-                 kernel: int = 5) -> None:
+                 kernel: int = 5, extra_inputs: int = 0) -> None:
+        """`extra_inputs`: channels read beside the trajectory (e.g. map features), not predicted."""
         super().__init__()
-        dims = [transition_dim, *(dim * m for m in dim_mults)]
+        dims = [transition_dim + extra_inputs, *(dim * m for m in dim_mults)]
         in_out = list(zip(dims[:-1], dims[1:]))
         self.n_downsamples = len(in_out) - 1
         self.time_mlp = nn.Sequential(

@@ -1,0 +1,77 @@
+"""Diffusion Policy on PushT: training windows as diffusion_policy cuts them, the runner's
+determinism, and the score against a hand-computed coverage."""
+import numpy as np
+import pytest
+import torch
+
+from ltldog.data.pusht import load_demos
+from ltldog.data.pusht_windows import PUSHT_FIELDS, PolicyWindows
+from ltldog.envs import pusht
+from ltldog.experiments.pusht_policy import DiffusionPolicy, PushTTask, reward, run_episodes
+from ltldog.models.conditional_unet import ConditionalUnet1D
+from ltldog.models.diffusion import GaussianDiffusion
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return load_demos()
+
+
+def test_windows_pad_at_episode_edges_and_never_span_two_episodes(demos):
+    w = PolicyWindows(demos, horizon=16, n_obs_steps=2, n_action_steps=8)
+    ends = demos["episode_ends"]
+    lengths = np.diff(np.concatenate([[0], ends]))
+    assert len(w) == int(np.sum(lengths - 16 + 1 + 7 + 1))  # pad 1 before, 7 after
+    actions, condition = w.batch(np.arange(len(w)))
+    assert actions.shape == (len(w), 16, 2) and condition.shape == (len(w), 40)
+    first = w.batch(np.array([0]))  # starts one step before episode 0: its first step repeated
+    raw = w.normalizer.normalize(w.data[:16]).astype(np.float32)
+    torch.testing.assert_close(first[0][0, 0], torch.from_numpy(raw[0, PUSHT_FIELDS["action"]]))
+    torch.testing.assert_close(first[0][0, 1:], torch.from_numpy(raw[:15, PUSHT_FIELDS["action"]]))
+    obs = raw[:, PUSHT_FIELDS["observation"]]
+    torch.testing.assert_close(first[1][0], torch.from_numpy(np.concatenate([obs[0], obs[0]])))
+    last = w.batch(np.array([len(w) - 1]))[0][0]  # ends 7 steps past the last episode's end
+    torch.testing.assert_close(last[-8:], last[-1:].expand(8, 2))
+    train, held = w.split()
+    assert w.episode_of[train].max() < w.episode_of[held].min()
+
+
+def tiny_policy(task: PushTTask, demos) -> DiffusionPolicy:
+    torch.manual_seed(0)
+    net = ConditionalUnet1D(action_dim=2, global_cond_dim=task.n_obs_steps * 20, down_dims=(8, 16, 32),
+                            step_embed_dim=8)
+    diffusion = GaussianDiffusion(net, knots=task.horizon, observation_dim=0, action_dim=2,
+                                  n_diffusion_steps=5, prediction="epsilon")
+    normalizer = PolicyWindows(demos, task.horizon, task.n_obs_steps, task.n_action_steps).normalizer
+    return DiffusionPolicy(diffusion, normalizer, task)
+
+
+def test_the_runner_is_deterministic_for_a_seed_and_replans_closed_loop(demos):
+    task = PushTTask(horizon=16, n_obs_steps=2, n_action_steps=8, closed_loop=True, max_steps=20)
+    policy = tiny_policy(task, demos)
+    a = run_episodes(policy, [100000, 100001, 100002], seed=3)
+    b = run_episodes(policy, [100000, 100001, 100002], seed=3)
+    c = run_episodes(policy, [100000, 100001, 100002], seed=4)
+    assert a["states"].shape == (3, 21, 5) and a["actions"].shape == (3, 20, 2)
+    np.testing.assert_array_equal(a["states"], b["states"])
+    assert not np.array_equal(a["states"], c["states"])
+    starts = np.stack([pusht.initial_state(s, "ltl") for s in (100000, 100001, 100002)])
+    np.testing.assert_allclose(a["states"][:, 0], starts)
+    np.testing.assert_allclose(a["score"], reward(a["states"]).max(1))
+    assert ((0 <= a["score"]) & (a["score"] <= 1)).all()
+
+
+def test_open_loop_executes_one_plan(demos):
+    task = PushTTask(horizon=32, n_obs_steps=2, n_action_steps=31, closed_loop=False, max_steps=31)
+    out = run_episodes(tiny_policy(task, demos), [100000], seed=0)
+    assert task.executed == 31 and out["actions"].shape == (1, 31, 2)
+
+
+def test_the_reward_against_a_hand_computed_coverage():
+    """The goal T moved 15 px along its bar: the bar keeps (120 - 15) x 30 px, the stem
+    (30 - 15) x 90 px of the goal's 6,300 px, so coverage 4500 / 6300 and reward that / 0.95."""
+    shift = pusht.to_world(pusht.GOAL_POSE, np.array([[15.0, 0.0]]))[0] - pusht.GOAL_POSE[:2]
+    at_goal = np.r_[0.0, 0.0, pusht.GOAL_POSE]
+    moved = np.r_[0.0, 0.0, pusht.GOAL_POSE[:2] + shift, pusht.GOAL_POSE[2]]
+    assert reward(at_goal) == pytest.approx(1.0)
+    assert reward(moved) == pytest.approx(4500 / 6300 / 0.95, rel=1e-6)

@@ -204,8 +204,6 @@ def test_a_perfect_network_recovers_x0_under_each_parameterization(prediction):
 def test_map_features_read_the_walls_around_a_position():
     """A knot at a cell centre sees exactly its 3 x 3 neighbourhood of the maze map (outside
     the map counts as wall) and a zero in-cell offset; the planner with them plans."""
-    import numpy as np
-
     from ltldog.data.windows import MAZE2D_FIELDS, Normalizer
     from ltldog.envs import maze2d
     from ltldog.models.map_features import MapFeatures

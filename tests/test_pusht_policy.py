@@ -75,3 +75,21 @@ def test_the_reward_against_a_hand_computed_coverage():
     moved = np.r_[0.0, 0.0, pusht.GOAL_POSE[:2] + shift, pusht.GOAL_POSE[2]]
     assert reward(at_goal) == pytest.approx(1.0)
     assert reward(moved) == pytest.approx(4500 / 6300 / 0.95, rel=1e-6)
+
+
+def test_ensure_policy_trains_once_then_loads(tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_policy
+    from ltldog.experiments.profiles import get_profile
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    policy = pusht_policy.ensure_policy(smoke, "h16", progress=False)
+    folder, identity = pusht_policy.policy_folder(smoke, "h16")
+    saved = torch.load(folder / "model.pt", weights_only=True)
+    assert saved["config"] == identity and len(saved["losses"]) == 20 and saved["held_out_losses"]
+    monkeypatch.setattr(pusht_policy, "train", lambda *a, **k: pytest.fail("trained twice"))
+    again = pusht_policy.ensure_policy(smoke, "h16", progress=False)
+    for a, b in zip(policy.diffusion.parameters(), again.diffusion.parameters()):
+        torch.testing.assert_close(a, b)
+    with pytest.raises(ValueError, match="unknown PushT task"):
+        pusht_policy.policy_folder(smoke, "h32")

@@ -99,6 +99,21 @@ class PosteriorConfig:
 
 
 @dataclass(frozen=True)
+class PolicyConfig:
+    """Diffusion Policy on PushT (`ltldog.models.conditional_unet`): the U-Net's `down_dims`,
+    kernel, groups and step embedding; the DDPM's steps (epsilon prediction, squared-cosine
+    schedule, clipping) and how many of them sampling visits; per task ("h16", "h192") where
+    a dict. The authors': down_dims (256, 512, 1024), 256-d embedding, 100 steps for H16 and
+    256 for H192, all of them sampled (reference/official-code.md §7)."""
+    down_dims: tuple[int, ...] = (256, 512, 1024)
+    kernel: int = 5
+    n_groups: int = 8
+    step_embed_dim: int = 256
+    n_diffusion_steps: int | dict[str, int] = field(default_factory=lambda: {"h16": 100, "h192": 256})
+    sampling_steps: int | None | dict[str, int | None] = None
+
+
+@dataclass(frozen=True)
 class LearnedGuidanceConfig:
     """LTLDoG-R and classifier guidance (the authors: scale 50, 10 repeats, t_stopgrad 2)."""
     scale: float = 50.0

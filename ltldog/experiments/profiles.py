@@ -13,10 +13,17 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from .configs import (
-    MAZES, CBFConfig, DataConfig, EvalConfig, FormulaSetConfig, LearnedGuidanceConfig, PlannerConfig, PosteriorConfig,
+    MAZES, CBFConfig, DataConfig, EvalConfig, FormulaSetConfig, LearnedGuidanceConfig, PlannerConfig, PolicyConfig,
+    PosteriorConfig,
     SamplingConfig, TrainConfig, ValueConfig, as_data, for_maze)
 
 __all__ = ["MAZES", "PROFILES", "Profile", "get_profile"]
+
+
+# The authors' Diffusion Policy epochs (H16 5000, H192 200) in optimiser steps: one epoch is
+# the training share (0.75) of their augmented set's windows (6,686 episodes of 289 steps on
+# average; H16 windows: length - 7, H192: length + 1) in batches of 1024.
+_STEPS_PER_EPOCH = {"h16": round(0.75 * 6686 * (289 - 7) / 1024), "h192": round(0.75 * 6686 * (289 + 1) / 1024)}
 
 
 def _train(steps: int) -> TrainConfig:
@@ -36,6 +43,11 @@ class Profile:
     value_train: TrainConfig = field(default_factory=lambda: dataclasses.replace(_train(125_000), grad_accum=1))
     cbf: CBFConfig = field(default_factory=CBFConfig)
     evaluation: EvalConfig = field(default_factory=EvalConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    policy_train: TrainConfig = field(default_factory=lambda: TrainConfig(
+        steps={"h16": 5000 * _STEPS_PER_EPOCH["h16"], "h192": 200 * _STEPS_PER_EPOCH["h192"]}, batch_size=1024,
+        lr={"h16": 1e-4, "h192": 5e-5}, warmup=500, ema_decay=0.9999, ema_every=1, ema_start=0,
+        checkpoint_every=5000))
 
     def planner_for(self, maze_name: str) -> PlannerConfig:
         """The planner section resolved for one maze (its `knots` defined)."""
@@ -79,7 +91,10 @@ def _smoke() -> Profile:
         value=ValueConfig(windows=256),
         value_train=TrainConfig(steps={m: 10 for m in MAZES}, batch_size=8, ema_start=0, checkpoint_every=10,
                                 eval_every=10, eval_batches=1),
-        evaluation=EvalConfig(starts=8, formula_set=FormulaSetConfig(n=20), trials=2, avoid_groups=2, avoid_group_size=4))
+        evaluation=EvalConfig(starts=8, formula_set=FormulaSetConfig(n=20), trials=2, avoid_groups=2, avoid_group_size=4),
+        policy=PolicyConfig(down_dims=(8, 16, 32), step_embed_dim=8, n_diffusion_steps=8),
+        policy_train=TrainConfig(steps={"h16": 20, "h192": 20}, batch_size=8, ema_start=0, checkpoint_every=10,
+                                 eval_every=10, eval_batches=1))
 
 
 def _laptop() -> Profile:
@@ -94,7 +109,11 @@ def _laptop() -> Profile:
         sampling=SamplingConfig(sampling_steps=64),
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),
-        evaluation=EvalConfig(trials=2, avoid_groups=2))  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
+        evaluation=EvalConfig(trials=2, avoid_groups=2),  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
+        # PushT policy: provisional sizes (a quarter of the authors' widths); its sizing study is pending.
+        policy=PolicyConfig(down_dims=(64, 128, 256), step_embed_dim=64),
+        policy_train=TrainConfig(steps={"h16": 20000, "h192": 20000}, batch_size=256, lr=1e-4, warmup=500,
+                                 ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=1000))
 
 
 PROFILES = {"smoke": _smoke(), "laptop": _laptop(), "paper": Profile("paper")}

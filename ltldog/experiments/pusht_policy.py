@@ -1,4 +1,7 @@
-"""Diffusion Policy on PushT: the policy seam and the batched closed-loop / open-loop runner.
+"""Diffusion Policy on PushT: the cached policy, its seam and the batched closed / open-loop runner.
+
+`ensure_policy(profile, "h16")` trains (resumably, through the artifact cache, with the one
+training loop) or loads the profile's policy for a task.
 
 `DiffusionPolicy.act(history)` samples action sequences (B, horizon, 2) in pixels for a batch
 of observation histories (B, n_obs_steps, 20) through the one reverse loop (guides plug in as
@@ -13,18 +16,29 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..data.pusht_windows import PUSHT_FIELDS
+from .. import __version__
+from ..data.pusht import DEFAULT_DEMOS, load_demos
+from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PUSHT_FIELDS, PolicyWindows
 from ..data.windows import Normalizer
 from ..envs import pusht
 from ..envs.pusht_batch import BatchWorld
 from ..guidance import Guide, sample
+from ..integrity import digest, usable, verified_file
+from ..models.conditional_unet import ConditionalUnet1D
 from ..models.diffusion import GaussianDiffusion
+from ..paths import artifacts
+from . import seeds
+from .artifacts import build_lock, load_checkpoint
+from .configs import PolicyConfig, artifact_identity, config_hash, for_maze
+from .profiles import Profile
+from .train import seeded, train
 
 
 @dataclass(frozen=True)
@@ -66,6 +80,68 @@ class DiffusionPolicy:
         x = sample(self.diffusion.bound(condition), {}, guide, sampling_steps=self.sampling_steps,
                    generator=generator, batch=len(history))
         return self.normalizer["action"].unnormalize(x.detach().cpu().numpy().astype(np.float64))
+
+
+TASKS = {"h16": H16, "h192": H192}
+
+
+def build_policy_diffusion(config: PolicyConfig, task: PushTTask) -> GaussianDiffusion:
+    """The untrained Diffusion Policy of a resolved policy config for `task`."""
+    net = ConditionalUnet1D(action_dim=ACTION_DIM, global_cond_dim=task.n_obs_steps * OBS_DIM,
+                            down_dims=tuple(config.down_dims), kernel=config.kernel, n_groups=config.n_groups,
+                            step_embed_dim=config.step_embed_dim)
+    return GaussianDiffusion(net, knots=task.horizon, observation_dim=0, action_dim=ACTION_DIM,
+                             n_diffusion_steps=config.n_diffusion_steps, prediction="epsilon")
+
+
+def policy_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tensor:
+    """The denoising loss of a batch (actions, observation condition) of `PolicyWindows`."""
+    actions, condition = batch
+    return diffusion.bound(condition).loss(actions, {}, generator=generator)
+
+
+def policy_batches(windows: PolicyWindows, index: np.ndarray):
+    """`draw` for `train.train`: random windows among `index`."""
+    index = np.asarray(index)
+    return lambda rng, size: windows.batch(index[rng.integers(len(index), size=size)])
+
+
+def policy_folder(profile: Profile, task_name: str, seed: int = 0, demos: str | None = None):
+    """(cache folder, identity) of the profile's Diffusion Policy for task "h16" or "h192"
+    trained on the demonstrations at `demos` (default: the shipped expert set)."""
+    if task_name not in TASKS:
+        raise ValueError(f"unknown PushT task {task_name!r}; known: {sorted(TASKS)}")
+    path = Path(demos) if demos else DEFAULT_DEMOS
+    identity = artifact_identity("diffusion-policy", task=TASKS[task_name], demos=digest(path)["sha256"],
+                                 policy=for_maze(profile.policy, task_name),
+                                 train=for_maze(profile.policy_train, task_name), seed=seed)
+    return artifacts() / "models" / f"dp-{task_name}-{config_hash(identity)}", identity
+
+
+def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str | None = None,
+                  device: str | torch.device = "cpu", progress: bool = True) -> DiffusionPolicy:
+    """The profile's trained Diffusion Policy for `task_name`, trained (resumably) if missing."""
+    folder, identity = policy_folder(profile, task_name, seed, demos)
+    task, config = TASKS[task_name], for_maze(profile.policy, task_name)
+    final = folder / "model.pt"
+    with build_lock(folder):
+        if not usable(final):
+            windows = PolicyWindows(load_demos(demos), task.horizon, task.n_obs_steps, task.n_action_steps)
+            train_index, held_out = windows.split()
+            diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
+            state = train(diffusion, policy_batches(windows, train_index), policy_loss,
+                          for_maze(profile.policy_train, task_name), folder / "train.pt",
+                          seed=seeds.stream(seed, "train", "policy", task_name), meta={"model": identity},
+                          held_out=policy_batches(windows, held_out), progress=progress)
+            with verified_file(final) as tmp:
+                torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
+                            "held_out_losses": state["held_out_losses"], "normalizer": windows.normalizer.state_dict(),
+                            "version": __version__, "steps_per_second": state["steps_per_second"]}, tmp)
+        saved = load_checkpoint(final, identity)
+    diffusion = build_policy_diffusion(config, task)
+    diffusion.load_state_dict(saved["ema"])
+    return DiffusionPolicy(diffusion, Normalizer.from_state_dict(saved["normalizer"]), task,
+                           sampling_steps=config.sampling_steps, device=device)
 
 
 def start_snapshots(seeds: Sequence[int]) -> np.ndarray:
@@ -116,5 +192,5 @@ def run_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0
             "seconds_sampling": np.full(len(seeds), sampling / len(seeds))}
 
 
-__all__ = ["H16", "H192", "PUSHT_FIELDS", "DiffusionPolicy", "PushTTask", "reward", "run_episodes",
-           "start_snapshots", "world_states"]
+__all__ = ["H16", "H192", "PUSHT_FIELDS", "TASKS", "DiffusionPolicy", "PushTTask", "build_policy_diffusion",
+           "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]

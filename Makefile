@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos fig-pusht-world table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -29,6 +29,7 @@ help:
 	@echo "make table6  Table VI (U-Maze: classifier guidance against LTLDoG-R)"
 	@echo "make fig-maze2d-avoidance  plans of the four methods around the blocks"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
+	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
@@ -124,6 +125,8 @@ fig-horizon: results/notebooks/fig_horizon_$(PROFILE).ipynb
 
 fig-pusht-world: results/notebooks/fig_pusht_world_$(PROFILE).ipynb
 
+fig-pusht-policy: results/notebooks/fig_pusht_policy_$(PROFILE).ipynb
+
 table1: results/notebooks/table1_maze2d_avoidance_$(PROFILE).ipynb
 
 table9: results/notebooks/table9_controllers_$(PROFILE).ipynb
@@ -143,9 +146,9 @@ readme: $(STAMP)
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world table1 table9 table6 fig-maze2d-avoidance
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world table1 table9 table6 fig-maze2d-avoidance
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance
 
 clean-venv:
 	rm -rf $(VENV)

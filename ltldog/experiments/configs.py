@@ -179,13 +179,16 @@ GENTLE_C2 = C2Config(p_gain=10.0)
 @dataclass(frozen=True)
 class EvalConfig:
     """Evaluation sizes: random starts for unguided checks; the formula set and trials per
-    formula; avoidance groups x trials per group (paper: 10 x 100); controller C2's law."""
+    formula; avoidance groups x trials per group (paper: 10 x 100); controller C2's law; the
+    PushT test starts (the authors': seeds 100000 on, 50 of them)."""
     starts: int = 100
     formula_set: FormulaSetConfig = field(default_factory=FormulaSetConfig)
     trials: int = 10
     avoid_groups: int = 10
     avoid_group_size: int = 100
     c2: C2Config = field(default_factory=C2Config)
+    pusht_starts: int = 50
+    pusht_first_seed: int = 100_000
 
 
 def for_maze(config: C, maze_name: str) -> C:

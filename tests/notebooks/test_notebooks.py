@@ -21,6 +21,8 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "table6_ablation_classifier": (["table6_smoke.csv"], ["table6_smoke.png", "table6_smoke.pdf"]),
     "fig_maze2d_avoidance": ([], ["fig_maze2d_avoidance_smoke.png", "fig_maze2d_avoidance_smoke.pdf"]),
     "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
+    "fig_pusht_policy": (["fig_pusht_policy_smoke.csv"],
+                         ["fig_pusht_policy_h16_0_smoke.png", "fig_pusht_policy_h192_0_smoke.png"]),
 }
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))

@@ -110,3 +110,16 @@ def test_compile_is_asked_for_by_argument_or_environment(monkeypatch):
     assert compile_requested() and not compile_requested(False)
     monkeypatch.setenv("LTLDOG_COMPILE", "0")
     assert not compile_requested() and compile_requested(True)
+
+
+def test_a_planner_with_map_features_trains_and_loads_with_them(tmp_path, monkeypatch):
+    from ltldog.models.map_features import MapFeatures
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = get_profile("smoke").override(planner={"map_features": True})
+    planner = ensure_planner(profile, "umaze", progress=False)
+    assert isinstance(planner.diffusion.model, MapFeatures)
+    again = ensure_planner(profile, "umaze", progress=False)  # from the cache
+    assert isinstance(again.diffusion.model, MapFeatures)
+    starts = np.array([[-1.0, -1.0, 0.0, 0.0], [1.0, -1.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(planner.plan(starts, seed=0), again.plan(starts, seed=0))

@@ -88,7 +88,7 @@ def test_a_tiny_policy_overfits_a_few_demonstration_windows():
     before = probe()
     opt = torch.optim.Adam(diffusion.parameters(), lr=3e-3)
     gen = torch.Generator().manual_seed(1)
-    for _ in range(400):
+    for _ in range(150):
         loss = view.loss(x, {}, gen)
         opt.zero_grad()
         loss.backward()

@@ -72,10 +72,9 @@ def quote(result: pd.DataFrame, digits: int = 1, **where) -> str:
     return cell_text(float(rows["mean"].iloc[0]), float(rows["std"].iloc[0]), digits)
 
 
-def save_figure(fig, name: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 120) -> list[Path]:
-    """Save `fig` as figures/<name>.<ext> for each format; returns the paths."""
+def save_figure(fig, name: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 120) -> None:
+    """Save `fig` as figures/<name>.<ext> for each format (returns nothing, so a notebook cell
+    that ends with it shows the figure, not local paths)."""
     FIGURES.mkdir(exist_ok=True)
-    paths = [FIGURES / f"{name}.{ext}" for ext in formats]
-    for path in paths:
-        fig.savefig(path, dpi=dpi)
-    return paths
+    for ext in formats:
+        fig.savefig(FIGURES / f"{name}.{ext}", dpi=dpi)

@@ -33,6 +33,16 @@ WEIGHTS = REPO / "ltldog" / "weights"
 TRAINING_STATE = REPO / "benchmarks" / "state"
 
 
+def machine() -> str:
+    """This machine in words: its CPU model (Linux) or architecture, and its core count."""
+    try:
+        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                 if line.startswith("model name")]
+    except OSError:
+        names = []
+    return f"{names[0] if names else platform.machine()}, {os.cpu_count()} cores"
+
+
 def enabled() -> bool:
     """Whether shipped weights are used (`LTLDOG_SHIPPED`, default "1")."""
     return os.environ.get("LTLDOG_SHIPPED", "1").strip().lower() not in ("0", "false", "no")
@@ -86,7 +96,7 @@ def shelve(model_path: Path, shelf: Path | None = None, *, command: str, checks:
         Path(shelf, old).unlink(missing_ok=True)
     entries[name] = {"kind": config.get("kind"), "maze": config.get("maze"), "identity": config,
                      "steps": config["train"]["steps"], "command": command, "checks": checks or {},
-                     "hardware": hardware or f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+                     "hardware": hardware or machine(),
                      "note": note, **digest(Path(shelf) / name)}
     _write_manifest(shelf, entries)
     return Path(shelf) / name

@@ -63,6 +63,7 @@ def test_notebook_runs_with_smoke_profile(source, tmp_path, monkeypatch, shared_
     outputs = [o for c in executed.cells for o in c.get("outputs", [])]
     assert any("image/png" in o.get("data", {}) for o in outputs), f"{source.stem} shows no figure inline"
     texts = [o.get("text", "") for o in outputs if o.get("output_type") == "stream"]
+    texts += [o["data"].get("text/plain", "") for o in outputs if o.get("output_type") == "execute_result"]
     noise = [t for t in texts if any(mark in t for mark in NOISE + (str(tmp_path), str(REPO)))]
     assert not noise, f"{source.stem} prints progress bars, warnings or local paths: {noise[:2]}"
 

@@ -19,6 +19,7 @@ import json
 import os
 import platform
 import time
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -69,7 +70,6 @@ def shelved(folder_name: str, shelf: Path | None = None) -> Path | None:
     if entry is None or not path.exists():
         return None
     if digest(path)["sha256"] != entry["sha256"]:
-        import warnings
         warnings.warn(f"shipped weights {path} do not match {Path(shelf) / 'manifest.json'}; ignoring them")
         return None
     return path

@@ -63,10 +63,11 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 @contextlib.contextmanager
-def verified_file(final: Path) -> Iterator[Path]:
+def verified_file(final: Path, *, record: bool = True) -> Iterator[Path]:
     """The one atomic writer: yield a temporary sibling of `final` to write, as a file or as a
-    folder; on success record it (a file: `final.check.json`; a folder: its `checksums.json`),
-    then rename it onto `final`. On failure nothing is left behind."""
+    folder; on success record it (a file: `final.check.json`; a folder: its `checksums.json`;
+    `record=False`: a file whose integrity is kept elsewhere, or none is wanted), then rename
+    it onto `final`. On failure nothing is left behind."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.with_name(f".{final.name}.tmp-{uuid.uuid4().hex[:8]}")
@@ -74,7 +75,7 @@ def verified_file(final: Path) -> Iterator[Path]:
         yield tmp
         if tmp.is_dir():
             record_folder(tmp)
-        else:
+        elif record:
             _write_json(record_path(final), digest(tmp))
         os.replace(tmp, final)
     finally:

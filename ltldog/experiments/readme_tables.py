@@ -98,9 +98,8 @@ def rewrite(readme: Path = REPO / "README.md", profile: str = "laptop") -> bool:
     text = Path(readme).read_text()
     new = text.replace(block_of(text), render(profile))
     if new != text:
-        with verified_file(Path(readme)) as tmp:
+        with verified_file(Path(readme), record=False) as tmp:
             tmp.write_text(new)
-        Path(f"{readme}.check.json").unlink(missing_ok=True)
     return new != text
 
 

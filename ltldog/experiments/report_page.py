@@ -87,9 +87,8 @@ def build_page(profile: str, out: Path | None = None, folder: Path | None = None
     exporter = HTMLExporter(template_name="lab", exclude_input=True, exclude_input_prompt=True,
                             exclude_output_prompt=True)
     html = offline(exporter.from_notebook_node(merged)[0])
-    with verified_file(out) as tmp:
+    with verified_file(out, record=False) as tmp:  # a page, not an artifact
         tmp.write_text(html, encoding="utf-8")
-    Path(f"{out}.check.json").unlink(missing_ok=True)  # a page, not an artifact
     return out
 
 

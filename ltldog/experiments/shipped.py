@@ -56,9 +56,8 @@ def manifest(shelf: Path | None = None) -> dict[str, dict]:
 
 
 def _write_manifest(shelf: Path, entries: dict[str, dict]) -> None:
-    with verified_file(Path(shelf) / "manifest.json") as tmp:
+    with verified_file(Path(shelf) / "manifest.json", record=False) as tmp:  # it holds the files' sha256s
         tmp.write_text(json.dumps(dict(sorted(entries.items())), indent=1, sort_keys=True) + "\n")
-    Path(shelf, "manifest.json.check.json").unlink(missing_ok=True)  # the manifest's own sha256s suffice
 
 
 def shelved(folder_name: str, shelf: Path | None = None) -> Path | None:
@@ -86,9 +85,8 @@ def shelve(model_path: Path, shelf: Path | None = None, *, command: str, checks:
     small = {**state, "ema": {k: v.half() if v.is_floating_point() else v for k, v in state["ema"].items()},
              "losses": list(state["losses"])[9::10], "losses_every": 10}
     name = f"{model_path.parent.name}.pt"
-    with verified_file(Path(shelf) / name) as tmp:
+    with verified_file(Path(shelf) / name, record=False) as tmp:  # the manifest holds its sha256
         torch.save(small, tmp)
-    Path(shelf, f"{name}.check.json").unlink(missing_ok=True)  # the manifest holds its sha256
     config = state["config"]
     entries = {k: e for k, e in manifest(shelf).items()  # a shelf keeps one length of a training
                if k == name or length_free(e["identity"]) != length_free(config)}

@@ -93,3 +93,16 @@ def test_ship_planners_trains_checks_and_shelves(tmp_path, monkeypatch):
     assert 0 <= entry["checks"]["cross"] <= 100 and entry["checks"]["trained_here"] is True
     assert entry["identity"] == planner_folder(SMOKE, "umaze")[1]
     assert entry["file"] == f"{planner_folder(SMOKE, 'umaze')[0].name}.pt"
+
+
+def test_ship_planners_keeps_the_provenance_of_a_model_a_study_trained(first, tmp_path, monkeypatch):
+    _, root = first  # its cache holds the trained model, its shelf plays the trainings under way
+    shutil.copytree(root / "cache", tmp_path / "cache", ignore=shutil.ignore_patterns(".locks"))
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")
+    monkeypatch.setattr(shipped, "WEIGHTS", tmp_path / "weights")
+    monkeypatch.setattr(shipped, "TRAINING_STATE", root / "shelf")
+    monkeypatch.setattr(planner_module, "_train_planner", no_training)
+    entry = shipped.ship_planners("smoke", ["umaze"], workers=1, command="make planners PROFILE=smoke")["umaze"]
+    assert entry["command"] == "test" and entry["checks"]["trained_here"] is False
+    assert "planner-length study" in entry["note"]

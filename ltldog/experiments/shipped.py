@@ -151,9 +151,16 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
     profile, out = get_profile(profile_name), {}
     for maze_name in mazes:
         planner = ensure_planner(profile, maze_name, progress=False)
+        folder = planner_folder(profile, maze_name)[0]
         checks = {**mp.plan_check(planner, profile.evaluation.starts), "build_minutes": round(minutes, 1),
                   "trained_here": f"planner:{maze_name}" in built}
-        path = shelve(planner_folder(profile, maze_name)[0] / "model.pt", command=command, checks=checks)
+        provenance = {"command": command}
+        study = manifest(TRAINING_STATE).get(f"{folder.name}.pt")
+        if not checks["trained_here"] and study is not None:  # trained by a study, maybe over sessions
+            provenance = {"command": study["command"], "hardware": study["hardware"],
+                          "note": "trained by the planner-length study, resumed from benchmarks/state"}
+            checks["training_minutes"] = study["checks"].get("training_minutes")
+        path = shelve(folder / "model.pt", checks=checks, **provenance)
         out[maze_name] = {"file": path.name, **manifest()[path.name]}
     return out
 

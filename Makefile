@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -32,6 +32,7 @@ help:
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
+	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
 	@echo "make readme  rewrite README.md's results block from the committed CSVs"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
@@ -63,6 +64,13 @@ planners: $(STAMP)
 # The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
 pusht-demos: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build demos --n 206
+
+# The committed augmented PushT set the laptop policies train on
+# (ltldog/data/assets/pusht_augmented.zarr.zip: the base set plus expert-continued symmetric
+# copies, states and actions only); resumable, deterministic. The authors' set has 6686.
+PUSHT_EPISODES ?= 1206
+pusht-augmented: $(STAMP)
+	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --workers $(WORKERS)
 
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.

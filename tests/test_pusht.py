@@ -124,6 +124,20 @@ def test_demos_round_trip(tmp_path, path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
+def test_compact_demos_store_states_and_actions_and_load_the_same(tmp_path):
+    import zarr
+
+    eps = [_episode(0), _episode(1, 7)]
+    full = demos.load_demos(demos.write_demos(eps, tmp_path / "full.zarr.zip"))
+    out = demos.write_demos(eps, tmp_path / "compact.zarr", compact=True)
+    assert sorted(zarr.open_group(str(out), mode="r")["data"].array_keys()) == ["action", "state"]
+    compact = demos.load_demos(out)
+    for key in ("state", "action", "keypoint", "episode_ends"):
+        np.testing.assert_array_equal(compact[key], full[key])
+    assert demos.demo_path("augmented") == demos.AUGMENTED_DEMOS and demos.demo_path(None) == demos.DEFAULT_DEMOS
+    assert demos.demo_path(out) == out
+
+
 def test_loader_reads_the_authors_layout(tmp_path):
     import zarr
 
@@ -179,6 +193,7 @@ def test_augment_demos_adds_expert_continued_copies(tmp_path):
     last = demos.episodes(loaded)[1]["state"][-1].astype(np.float64)
     assert pusht.vertex_error(last[2:5]) < 10.0  # the copy was carried back to the true goal
     assert len(list((tmp_path / "cache").glob("*.npz"))) >= 1  # cached for resuming
+    assert "keypoint" in loaded and "n_contacts" not in loaded  # compact: recomputed keypoints
 
 
 def test_lowdim_obs_is_keypoints_then_agent():

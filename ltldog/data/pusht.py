@@ -21,11 +21,23 @@ from ltldog.envs import pusht
 from ltldog.integrity import verified_file
 
 DEFAULT_DEMOS = Path(__file__).with_name("assets") / "pusht_expert.zarr.zip"
+AUGMENTED_DEMOS = Path(__file__).with_name("assets") / "pusht_augmented.zarr.zip"
+DEMO_SETS = {"expert": DEFAULT_DEMOS, "augmented": AUGMENTED_DEMOS}
+REMAKE = {DEFAULT_DEMOS: "make pusht-demos", AUGMENTED_DEMOS: "make pusht-augmented"}
 
 
-def write_demos(episodes: Iterable[dict], path: str | os.PathLike) -> Path:
+def demo_path(demos: str | os.PathLike | None = None) -> Path:
+    """The file of a named demonstration set ("expert": the base set, "augmented": the
+    laptop's augmented set, both shipped) or of a path; None: the base set."""
+    if demos is None:
+        return DEFAULT_DEMOS
+    return DEMO_SETS.get(str(demos), Path(demos))
+
+
+def write_demos(episodes: Iterable[dict], path: str | os.PathLike, *, compact: bool = False) -> Path:
     """Write episodes (dicts with `states`, `actions`, optional `n_contacts`) to a zarr
-    replay buffer at `path` (`.zarr.zip` or `.zarr`), atomically."""
+    replay buffer at `path` (`.zarr.zip` or `.zarr`), atomically. `compact`: states and
+    actions only (`load_demos` recomputes the keypoints from the block pose)."""
     import zarr
 
     episodes = list(episodes)
@@ -37,6 +49,8 @@ def write_demos(episodes: Iterable[dict], path: str | os.PathLike) -> Path:
             "keypoint": pusht.keypoints(state.astype(np.float64)).astype(np.float32),
             "n_contacts": np.concatenate([e.get("n_contacts", np.zeros(len(e["states"])))
                                           for e in episodes]).astype(np.float32)[:, None]}
+    if compact:
+        data = {k: data[k] for k in ("state", "action")}
     ends = np.cumsum([len(e["states"]) for e in episodes]).astype(np.int64)
     path = Path(path)
     with verified_file(path) as part:
@@ -50,14 +64,15 @@ def write_demos(episodes: Iterable[dict], path: str | os.PathLike) -> Path:
 
 
 def load_demos(path: str | os.PathLike | None = None) -> dict[str, np.ndarray]:
-    """The arrays of a PushT replay buffer: `state`, `action`, `keypoint` (if stored), the
-    other `data/*` arrays, and `episode_ends`. Default: the committed expert set."""
+    """The arrays of a PushT replay buffer: `state`, `action`, `keypoint` (recomputed from
+    the block pose where not stored), the other `data/*` arrays, and `episode_ends`. `path`:
+    a file or a set's name (`demo_path`); default: the committed expert set."""
     import zarr
 
-    path = Path(path) if path is not None else DEFAULT_DEMOS
+    path = demo_path(path)
     if not path.exists():
-        raise FileNotFoundError(f"no PushT demonstrations at {path}"
-                                + ("; remake them with `make pusht-demos`" if path == DEFAULT_DEMOS else ""))
+        remake = REMAKE.get(path)
+        raise FileNotFoundError(f"no PushT demonstrations at {path}" + (f"; remake them with `{remake}`" if remake else ""))
     store = zarr.storage.ZipStore(path, mode="r") if path.suffix == ".zip" else zarr.storage.LocalStore(path)
     root = zarr.open_group(store=store, mode="r")
     missing = [k for k in ("data/state", "data/action", "meta/episode_ends") if k not in root]
@@ -66,6 +81,8 @@ def load_demos(path: str | os.PathLike | None = None) -> dict[str, np.ndarray]:
     out = {name: np.asarray(array[:]) for name, array in root["data"].arrays()}
     out["episode_ends"] = np.asarray(root["meta/episode_ends"][:]).astype(np.int64)
     store.close()
+    if "keypoint" not in out:
+        out["keypoint"] = pusht.keypoints(out["state"].astype(np.float64)).astype(np.float32)
     return out
 
 

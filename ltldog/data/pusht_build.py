@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ltldog.data.pusht import DEFAULT_DEMOS, as_episode, episodes, load_demos, write_demos
+from ltldog.data.pusht import AUGMENTED_DEMOS, DEFAULT_DEMOS, as_episode, episodes, load_demos, write_demos
 from ltldog.data.pusht_augment import SYMMETRIES, augment
 from ltldog.data.pusht_expert import solve
 from ltldog.integrity import usable, verified_file
@@ -83,9 +83,11 @@ def generate_demos(n_episodes: int, path: str | os.PathLike, *, first_seed: int 
 
 
 def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str | os.PathLike, *,
-                  seed: int = 0, workers: int = 2, cache: str | os.PathLike | None = None) -> Path:
+                  seed: int = 0, workers: int = 2, cache: str | os.PathLike | None = None,
+                  compact: bool = True) -> Path:
     """The source set plus expert-continued symmetric copies, `n_episodes` in all (successful
-    ones only; the source comes first), written as a replay buffer at `path`."""
+    ones only; the source comes first), written as a replay buffer at `path` (`compact`:
+    states and actions only). Each copy is cached, so an interrupted run resumes."""
     base = episodes(load_demos(source))
     folder = Path(cache) if cache is not None else artifacts() / "pusht" / "augmented"
     folder.mkdir(parents=True, exist_ok=True)
@@ -100,7 +102,7 @@ def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str |
     done = _run(_augment_one, [(str(folder), base[i], i, k, m, s) for i, k, m, s in tasks], workers,
                 "augmenting", stop=lambda d: sum(e["success"] for e in d) >= need)
     return write_demos([as_episode(e, i) for i, e in enumerate(base)]
-                       + [e for e in done if e["success"]][:need], path)
+                       + [e for e in done if e["success"]][:need], path, compact=compact)
 
 
 def _augment_one(args) -> dict:
@@ -120,10 +122,10 @@ def main(argv: list[str] | None = None) -> None:
     base.add_argument("--first-seed", type=int, default=0)
     base.add_argument("--out", default=str(DEFAULT_DEMOS))
     aug = sub.add_parser("augment", help="the base set plus expert-continued symmetric copies")
-    aug.add_argument("--n", type=int, default=6686)
+    aug.add_argument("--n", type=int, default=6686, help="episodes in all (the authors': 6686)")
     aug.add_argument("--source", default=None)
     aug.add_argument("--seed", type=int, default=0)
-    aug.add_argument("--out", default=str(artifacts() / "pusht" / "pusht_expert_augmented.zarr.zip"))
+    aug.add_argument("--out", default=str(AUGMENTED_DEMOS))
     for p in (base, aug):
         p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args(argv)

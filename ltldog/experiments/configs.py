@@ -104,7 +104,10 @@ class PolicyConfig:
     kernel, groups and step embedding; the DDPM's steps (epsilon prediction, squared-cosine
     schedule, clipping) and how many of them sampling visits; per task ("h16", "h192") where
     a dict. The authors': down_dims (256, 512, 1024), 256-d embedding, 100 steps for H16 and
-    256 for H192, all of them sampled (reference/official-code.md §7)."""
+    256 for H192, all of them sampled (reference/official-code.md §7). `demos`: the
+    demonstration set trained on (`ltldog.data.pusht.DEMO_SETS` name or a path); the authors
+    train on their augmented set."""
+    demos: str = "augmented"
     down_dims: tuple[int, ...] = (256, 512, 1024)
     kernel: int = 5
     n_groups: int = 8

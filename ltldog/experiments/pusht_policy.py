@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -24,7 +23,7 @@ import torch
 from tqdm import tqdm
 
 from .. import __version__
-from ..data.pusht import DEFAULT_DEMOS, load_demos
+from ..data.pusht import demo_path, load_demos
 from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PUSHT_FIELDS, PolicyWindows
 from ..data.windows import Normalizer
 from ..envs import pusht
@@ -108,10 +107,11 @@ def policy_batches(windows: PolicyWindows, index: np.ndarray):
 
 def policy_folder(profile: Profile, task_name: str, seed: int = 0, demos: str | None = None):
     """(cache folder, identity) of the profile's Diffusion Policy for task "h16" or "h192"
-    trained on the demonstrations at `demos` (default: the shipped expert set)."""
+    trained on the demonstrations `demos` (a set's name or a path; default: the profile's
+    `policy.demos`)."""
     if task_name not in TASKS:
         raise ValueError(f"unknown PushT task {task_name!r}; known: {sorted(TASKS)}")
-    path = Path(demos) if demos else DEFAULT_DEMOS
+    path = demo_path(demos or profile.policy.demos)
     identity = artifact_identity("diffusion-policy", task=TASKS[task_name], demos=digest(path)["sha256"],
                                  policy=for_maze(profile.policy, task_name),
                                  train=for_maze(profile.policy_train, task_name), seed=seed)
@@ -126,7 +126,7 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
     final = folder / "model.pt"
     with build_lock(folder):
         if not usable(final):
-            windows = PolicyWindows(load_demos(demos), task.horizon, task.n_obs_steps, task.n_action_steps)
+            windows = PolicyWindows(load_demos(demos or profile.policy.demos), task.horizon, task.n_obs_steps, task.n_action_steps)
             train_index, held_out = windows.split()
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
             state = train(diffusion, policy_batches(windows, train_index), policy_loss,

@@ -83,6 +83,14 @@ class Planner:
         """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser)."""
         return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
 
+    def normalised(self, plans: np.ndarray) -> torch.Tensor:
+        """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of
+        `world` up to the actions, which no controller reads)."""
+        fields = self.normalizer.fields
+        x = np.zeros(plans.shape[:-1] + (self.diffusion.transition_dim,), dtype=np.float32)
+        x[..., fields["observation"]] = self.normalizer["observation"].normalize(np.asarray(plans, dtype=float))
+        return torch.from_numpy(x).to(self.device)
+
     def world(self, x: torch.Tensor) -> np.ndarray:
         """(B, H, 6) normalised -> (B, H, 4) world states (x, y, vx, vy)."""
         return self.normalizer.unnormalize(x.detach().cpu().numpy())[..., self.normalizer.fields["observation"]]
@@ -102,11 +110,15 @@ class Planner:
         return value
 
     def plan(self, starts: np.ndarray, guide: GuideFactory | None = None, refiner: RefinerFactory | None = None,
-             *, seed: int, progress: bool = False, desc: str = "planning") -> np.ndarray:
+             *, seed: int, progress: bool = False, desc: str = "planning", init: np.ndarray | None = None,
+             init_step: int | None = None) -> np.ndarray:
         """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, sampled in batches of
         `sampling.batch_size` with noise from `seed`. `guide(index)` returns the guide of the
         batch rows `index` (so each chunk gets its own rows' formulas); `refiner(index)` a
-        function (x, cond) -> x applied to the sampled plans."""
+        function (x, cond) -> x applied to the sampled plans. `init` (B, H, 4) world plans to
+        warm-start from, noised to diffusion step `init_step` (`guidance.sample`)."""
+        if init is not None:
+            init = self.normalised(init)
         out = []
         gen = torch.Generator(device=self.device).manual_seed(seed)
         size = self.sampling.batch_size
@@ -115,7 +127,8 @@ class Planner:
             cond = self.conditions(starts[index])
             x = sample(self.diffusion, cond, None if guide is None else guide(index),
                        sampling_steps=self.sampling.sampling_steps, eta=self.sampling.eta, generator=gen,
-                       progress=progress, desc=f"{desc} {lo // size + 1}/{-(-len(starts) // size)}")
+                       progress=progress, desc=f"{desc} {lo // size + 1}/{-(-len(starts) // size)}",
+                       init=None if init is None else init[index], init_step=init_step)
             if refiner is not None:
                 x = refiner(index)(x, cond)
             out.append(self.world(x))

@@ -40,19 +40,28 @@ def timesteps(n_diffusion_steps: int, sampling_steps: int | None = None) -> list
 
 def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None, *,
            sampling_steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
-           progress: bool = False, desc: str = "reverse diffusion", batch: int | None = None) -> torch.Tensor:
+           progress: bool = False, desc: str = "reverse diffusion", batch: int | None = None,
+           init: torch.Tensor | None = None, init_step: int | None = None) -> torch.Tensor:
     """Plans (B, H, transition), B = the batch of `cond` values (each (B, obs_dim)), or
     `batch` when nothing is pinned (Diffusion Policy: `cond` = {}, the observations bound
-    to the network by `diffusion.bound`)."""
+    to the network by `diffusion.bound`). A warm start: `init` (B, H, transition), a clean
+    batch (e.g. the rest of earlier plans), is noised to diffusion step `init_step` and only
+    the visited steps below it are taken (SDEdit), instead of starting from pure noise."""
     first = next(iter(cond.values()), None)
     if first is None and batch is None:
         raise ValueError("sample needs `batch` when `cond` pins nothing")
     B = first.shape[0] if first is not None else batch
     device = first.device if first is not None else next(diffusion.parameters()).device
     shape = (B, diffusion.knots, diffusion.transition_dim)
-    x = apply_conditioning(torch.randn(shape, device=device, generator=generator), cond,
-                           diffusion.action_dim)
+    x = torch.randn(shape, device=device, generator=generator)
     steps = timesteps(diffusion.n_diffusion_steps, sampling_steps)
+    if init is not None:
+        if init.shape != shape or init_step is None or not 0 <= init_step < diffusion.n_diffusion_steps:
+            raise ValueError(f"a warm start needs init of shape {tuple(shape)} (got {tuple(init.shape)}) and "
+                             f"0 <= init_step < {diffusion.n_diffusion_steps} (got {init_step})")
+        x = diffusion.q_sample(init.to(device), torch.full((B,), init_step, device=device, dtype=torch.long), x)
+        steps = [init_step] + [t for t in steps if t < init_step]
+    x = apply_conditioning(x, cond, diffusion.action_dim)
     for i, t in enumerate(tqdm(steps, desc=desc, disable=not progress)):
         s = steps[i + 1] if i + 1 < len(steps) else -1
         if guide is not None:

@@ -1,0 +1,155 @@
+"""Closed-loop LTL execution on Maze2d: replan every few steps with the formula that remains.
+
+The paper plans once and executes open loop. `replan_episodes` executes each episode's plan
+with controller C1 for `period` environment steps, progresses the episode's formula by the
+labels it has executed (`ltldog.ltl.progress`), and replans from the state reached with the
+formula that remains, warm-started from the rest of the previous plan (re-noised to
+`warm_depth` of the diffusion steps, so a replan takes that fraction of the reverse steps).
+A formula that progression has decided is no longer guided: `true` and `false` have a constant
+value and so no gradient, and the plan only heads for the goal. All episodes are planned
+together; one simulator is reused, set to each episode's state in turn (a point mass's state
+is its position and velocity, so this continues the episode exactly).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..envs.control import C1
+from ..ltl import Formula, check, progress, verdict
+from .maze_planning import upsample_plans
+from .planner import GuideFactory, Planner
+
+
+@dataclass(frozen=True)
+class ReplanConfig:
+    """`period`: environment steps executed between replans (a multiple of the planner's
+    stride); `warm_depth`: the fraction of the diffusion steps a replan re-noises the rest of
+    the previous plan to (1.0: every replan starts from pure noise)."""
+    period: int = 32
+    warm_depth: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0:
+            raise ValueError(f"ReplanConfig needs period >= 1 and 0 < warm_depth <= 1, got {self}")
+
+
+@dataclass
+class ReplanEpisodes:
+    """Executed episodes: states (B, T+1, 4), labels (B, T+1, P) and rewards (B, T); the
+    formula left at the end of each; `satisfied` (B,) the exact verdict of the given formula
+    on the whole executed trace; `decided` (B,) the step at which progression decided it (-1:
+    never); replans per episode, denoiser evaluations per episode and planning seconds."""
+    states: np.ndarray
+    labels: np.ndarray
+    rewards: np.ndarray
+    remaining: list[Formula]
+    satisfied: np.ndarray
+    decided: np.ndarray
+    replans: int
+    evaluations: float
+    seconds: float
+    first_plans: np.ndarray
+
+
+class EvaluationCounter:
+    """Counts the rows the denoiser network sees (a forward hook), per planned episode."""
+
+    def __init__(self, planner: Planner) -> None:
+        self.rows = 0
+        self._hook = planner.diffusion.model.register_forward_hook(self._count)
+
+    def _count(self, module, args, output) -> None:
+        self.rows += int(args[0].shape[0])
+
+    def close(self) -> None:
+        self._hook.remove()
+
+
+def shifted(plans: np.ndarray, knots: int) -> np.ndarray:
+    """(B, H, 4) plans with their first `knots` knots dropped and the last knot repeated at
+    the end (the rest of each plan, as long as before)."""
+    if knots <= 0:
+        return plans
+    rest = plans[:, min(knots, plans.shape[1] - 1):]
+    pad = np.repeat(rest[:, -1:], plans.shape[1] - rest.shape[1], axis=1)
+    return np.concatenate([rest, pad], axis=1)
+
+
+def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
+                    guides: Callable[[list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
+                    *, seed: int, steps: int | None = None, progress_bar: bool = False) -> ReplanEpisodes:
+    """Execute one episode per start (B, 4) and formula, replanning every `config.period`
+    steps with the progressed formulas; `guides(formulas)` makes the guide factory of a list of
+    per-row formulas (None: unguided). `steps`: the episode length (default the maze's)."""
+    maze, stride = planner.maze, planner.stride
+    if config.period % stride:
+        raise ValueError(f"replan period {config.period} is not a multiple of the planner's stride {stride}")
+    total = steps or maze.max_episode_steps
+    props = list(maze.regions)
+    left = list(formulas)
+    decided = np.full(len(starts), -1)
+    depth = max(0, min(planner.diffusion.n_diffusion_steps - 1,
+                       round(config.warm_depth * planner.diffusion.n_diffusion_steps) - 1))
+    counter, seconds, replans = EvaluationCounter(planner), 0.0, 0
+    tic = time.perf_counter()
+    plans = planner.plan(starts, guides(left), seed=seed)
+    seconds += time.perf_counter() - tic
+    first_plans = plans
+    states, rewards = [np.asarray(starts, dtype=float)], []
+    env = maze.env()
+    try:
+        t = 0
+        bar = tqdm(total=total, desc="closed loop", disable=not progress_bar)
+        while t < total:
+            n = min(config.period, total - t)
+            segment, reward = _execute(env, upsample_plans(plans, stride), states[-1], n)
+            states += list(segment.transpose(1, 0, 2))
+            rewards += list(reward.T)
+            labels = maze.label(torch.as_tensor(np.stack(states[t:t + n], 1)[..., :2])).numpy() > 0
+            left = progress(left, labels, props)
+            newly = np.array([verdict(f) is not None for f in left]) & (decided < 0)
+            decided[newly] = t + n
+            t += n
+            bar.update(n)
+            if t >= total:
+                break
+            tic = time.perf_counter()
+            init = shifted(plans, n // stride)
+            init[:, 0] = states[-1]
+            plans = planner.plan(states[-1], guides(left), seed=seed + 1 + replans,
+                                 init=None if config.warm_depth >= 1.0 else init,
+                                 init_step=None if config.warm_depth >= 1.0 else depth)
+            seconds += time.perf_counter() - tic
+            replans += 1
+        bar.close()
+    finally:
+        env.close()
+        counter.close()
+    traj = np.stack(states, 1)
+    labels = maze.label(torch.as_tensor(traj[..., :2])).numpy()
+    return ReplanEpisodes(traj, labels, np.stack(rewards, 1), left, check(list(formulas), labels > 0, props),
+                          decided, replans, counter.rows / len(starts), seconds / len(starts), first_plans)
+
+
+def _execute(env, raw_plans: np.ndarray, states: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's C1 tracking of its raw-step plan for `n` steps from its state: states
+    (B, n, 4) after each step and rewards (B, n)."""
+    out, rewards = np.zeros((len(states), n, 4)), np.zeros((len(states), n))
+    for b, (plan, state) in enumerate(zip(raw_plans, states)):
+        env.reset(seed=b)  # each episode within its own time limit
+        env.set_state(state)
+        ctrl, s = C1(plan), state
+        for k in range(n):
+            obs, r, _, _, _ = env.step(ctrl.action(s))
+            s = obs["observation"].copy()
+            out[b, k], rewards[b, k] = s, r
+    return out, rewards
+
+
+__all__ = ["EvaluationCounter", "ReplanConfig", "ReplanEpisodes", "replan_episodes", "shifted"]

@@ -1,0 +1,73 @@
+"""Closed-loop execution with formula progression (smoke planner): without replans it is the
+open-loop rollout; with them, progression agrees with the checker on the executed trace, a
+warm start visits fewer reverse steps, and the costs are counted."""
+import numpy as np
+import pytest
+import torch
+
+from ltldog.experiments import maze_planning as mp
+from ltldog.experiments.methods import guidance, method_guides
+from ltldog.experiments.planner import ensure_planner
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.replan import EvaluationCounter, ReplanConfig, replan_episodes, shifted
+from ltldog.guidance import sample
+from ltldog.ltl import holds, parse
+
+SMOKE = get_profile("smoke")
+FORMULAS = [parse(t) for t in ("F p0 & G !p1", "!p2 U p3", "G !p0", "F (p1 & F p4)")]
+
+
+@pytest.fixture(scope="module")
+def planner(tmp_path_factory):
+    with pytest.MonkeyPatch.context() as m:
+        m.setenv("LTLDOG_ARTIFACTS", str(tmp_path_factory.mktemp("cache")))
+        yield ensure_planner(SMOKE, "umaze", progress=False)
+
+
+def unguided(formulas):
+    return None
+
+
+def test_without_replans_it_is_the_open_loop_rollout(planner):
+    starts = mp.random_starts(planner.maze, 3, seed=0)
+    out = replan_episodes(planner, starts, FORMULAS[:3], unguided, ReplanConfig(period=300), seed=4)
+    assert out.replans == 0 and out.states.shape == (3, 301, 4)
+    rolled = mp.execute(planner.maze, planner.plan(starts, seed=4), stride=planner.stride)
+    np.testing.assert_allclose(out.states, np.stack([r.states for r in rolled]), atol=1e-4)
+    np.testing.assert_allclose(out.rewards.sum(1), [r.total_reward for r in rolled])
+
+
+def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner):
+    starts = mp.random_starts(planner.maze, 8, seed=1)
+    formulas = [FORMULAS[i % 4] for i in range(8)]
+    guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
+    out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period=40, warm_depth=0.5), seed=2)
+    assert out.replans == 7  # 300 steps in periods of 40
+    props = list(planner.maze.regions)
+    for b in range(8):  # the formula left after the last period judged on the final state
+        assert holds(out.remaining[b], out.labels[b, -1:] > 0, props) == out.satisfied[b]
+    open_loop = EvaluationCounter(planner)
+    planner.plan(starts, guides(formulas), seed=2)
+    open_loop.close()
+    per_plan = open_loop.rows / 8
+    assert per_plan < out.evaluations <= per_plan * (1 + 7 * 0.5) + 1e-9
+    assert out.seconds > 0 and set(out.decided[out.decided >= 0]) <= {*range(40, 300, 40), 300}  # segment ends
+
+
+def test_a_warm_start_visits_the_steps_below_its_depth_and_bad_starts_are_named(planner):
+    cond = planner.conditions(mp.random_starts(planner.maze, 2, seed=3))
+    init = planner.normalised(planner.plan(mp.random_starts(planner.maze, 2, seed=3), seed=0))
+    counter = EvaluationCounter(planner)
+    sample(planner.diffusion, cond, init=init, init_step=3, generator=torch.Generator().manual_seed(0))
+    counter.close()
+    assert counter.rows == 2 * 4  # steps 3, 2, 1, 0 of 8
+    with pytest.raises(ValueError, match="warm start"):
+        sample(planner.diffusion, cond, init=init[:, :3], init_step=3)
+    with pytest.raises(ValueError, match="multiple of the planner's stride"):
+        replan_episodes(planner, cond[0].numpy(), FORMULAS[:2], unguided, ReplanConfig(period=6), seed=0)
+
+
+def test_shifted_plans_keep_their_length():
+    plans = np.arange(5)[None, :, None] * np.ones((2, 5, 4))
+    np.testing.assert_array_equal(shifted(plans, 2)[0, :, 0], [2, 3, 4, 4, 4])
+    np.testing.assert_array_equal(shifted(plans, 9)[0, :, 0], [4, 4, 4, 4, 4])

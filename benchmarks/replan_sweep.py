@@ -1,8 +1,8 @@
 """Closed-loop LTL execution against the open-loop plan: rollout satisfaction (exact LTLf),
-reward and planning cost per episode, over replan periods and warm-start depths.
+reward and planning cost per episode, over replan periods, warm-start depths and horizon policies.
 
     python benchmarks/replan_sweep.py MAZE [--planner F=V ...] [--train F=V ...] [--steps N]
-        [--method ltldog_s_recompute] [--formulas 40] [--periods 32 64 128] [--depths 0.25 0.5 1]
+        [--method ltldog_s_recompute] [--formulas 40] [--periods 32 64 128] [--depths 0.25 0.5 1] [--horizons fixed remaining]
 
 The planner is the laptop (`--profile`) profile's with the named fields changed (and `--steps` training steps
 for MAZE), from the artifact cache (trained if missing). Each formula set (the profile's training
@@ -14,6 +14,7 @@ and planning seconds per episode, and the cost relative to the open-loop plan.
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
@@ -47,6 +48,7 @@ def main() -> None:
     ap.add_argument("--formulas", type=int, default=40)
     ap.add_argument("--periods", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--depths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
+    ap.add_argument("--horizons", nargs="+", default=["fixed"], help="fixed and / or remaining")
     args = ap.parse_args()
     laptop = get_profile(args.profile)
     train = fields(args.train)
@@ -74,13 +76,12 @@ def main() -> None:
         reward = np.mean([r.total_reward for r in rolled])
         print(f"| {set_name} | open loop | {pct(check(formulas, labels, props))} | {pct(end)} | {reward:.0f} | "
               f"{evals:.0f} | {seconds:.2f} | 1.0x |", flush=True)
-        for period in args.periods:
-            for depth in args.depths:
-                out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period, depth), seed=11)
-                end = np.linalg.norm(out.states[:, -1, :2] - planner.maze.goal_xy, axis=1) <= 0.5
-                print(f"| {set_name} | every {period} steps, warm {depth:g} ({out.replans} replans) | "
-                      f"{pct(out.satisfied)} | {pct(end)} | {out.rewards.sum(1).mean():.0f} | {out.evaluations:.0f} | "
-                      f"{out.seconds:.2f} | {out.evaluations / evals:.1f}x |", flush=True)
+        for period, depth, horizon in itertools.product(args.periods, args.depths, args.horizons):
+            out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period, depth, horizon), seed=11)
+            end = np.linalg.norm(out.states[:, -1, :2] - planner.maze.goal_xy, axis=1) <= 0.5
+            print(f"| {set_name} | every {period} steps, warm {depth:g}, {horizon} horizon ({out.replans} replans) | "
+                  f"{pct(out.satisfied)} | {pct(end)} | {out.rewards.sum(1).mean():.0f} | {out.evaluations:.0f} | "
+                  f"{out.seconds:.2f} | {out.evaluations / evals:.1f}x |", flush=True)
 
 
 if __name__ == "__main__":

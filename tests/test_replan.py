@@ -71,3 +71,17 @@ def test_shifted_plans_keep_their_length():
     plans = np.arange(5)[None, :, None] * np.ones((2, 5, 4))
     np.testing.assert_array_equal(shifted(plans, 2)[0, :, 0], [2, 3, 4, 4, 4])
     np.testing.assert_array_equal(shifted(plans, 9)[0, :, 0], [4, 4, 4, 4, 4])
+
+
+def test_the_remaining_horizon_shrinks_to_the_episode_end(planner):
+    from ltldog.experiments.replan import remaining_knots
+
+    assert remaining_knots(300, 4, 64, 4) == 64 and remaining_knots(40, 4, 64, 4) == 12
+    assert remaining_knots(3, 16, 16, 4) == 8 and remaining_knots(64, 16, 16, 4) == 8
+    assert planner.with_knots(8).plan(mp.random_starts(planner.maze, 2, seed=0), seed=0).shape == (2, 8, 4)
+    starts = mp.random_starts(planner.maze, 2, seed=5)
+    out = replan_episodes(planner, starts, FORMULAS[:2], unguided, ReplanConfig(period=40, horizon="remaining"),
+                          seed=0, steps=120)
+    assert out.states.shape == (2, 121, 4) and out.replans == 2
+    with pytest.raises(ValueError, match="horizon"):
+        ReplanConfig(horizon="forever")

@@ -68,6 +68,16 @@ class Planner:
     def knots(self) -> int:
         return self.diffusion.knots
 
+    def with_knots(self, knots: int) -> "Planner":
+        """The same planner planning `knots` knots (goal pinned at the last)."""
+        return dataclasses.replace(self, diffusion=self.diffusion.with_knots(knots))
+
+    @property
+    def knot_multiple(self) -> int:
+        """What a plan's knot count must be a multiple of (the U-Net's downsampling)."""
+        net = self.diffusion.model
+        return 2 ** getattr(net, "n_downsamples", getattr(getattr(net, "net", None), "n_downsamples", 0))
+
     def on(self, maze: Maze) -> "Planner":
         """The same planner with `maze`'s propositions (e.g. its avoidance blocks)."""
         return dataclasses.replace(self, maze=maze)

@@ -30,13 +30,18 @@ from .planner import GuideFactory, Planner
 class ReplanConfig:
     """`period`: environment steps executed between replans (a multiple of the planner's
     stride); `warm_depth`: the fraction of the diffusion steps a replan re-noises the rest of
-    the previous plan to (1.0: every replan starts from pure noise)."""
+    the previous plan to (1.0: every replan starts from pure noise); `horizon`: "fixed" (every
+    replan plans the planner's whole horizon) or "remaining" (only the episode's remaining
+    steps, rounded up to what the U-Net takes, never more than the whole horizon, so the goal
+    is pinned at the episode's end)."""
     period: int = 32
     warm_depth: float = 0.25
+    horizon: str = "fixed"
 
     def __post_init__(self) -> None:
-        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0:
-            raise ValueError(f"ReplanConfig needs period >= 1 and 0 < warm_depth <= 1, got {self}")
+        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in ("fixed", "remaining"):
+            raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon 'fixed' or "
+                             f"'remaining', got {self}")
 
 
 @dataclass
@@ -81,6 +86,13 @@ def shifted(plans: np.ndarray, knots: int) -> np.ndarray:
     return np.concatenate([rest, pad], axis=1)
 
 
+def remaining_knots(steps: int, stride: int, full: int, multiple: int) -> int:
+    """Knots covering `steps` more environment steps, rounded up to a multiple of `multiple`
+    (at least two multiples), at most `full`."""
+    knots = -(-steps // stride) + 1
+    return min(full, max(2 * multiple, -(-knots // multiple) * multiple))
+
+
 def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
                     guides: Callable[[list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
                     *, seed: int, steps: int | None = None, progress_bar: bool = False) -> ReplanEpisodes:
@@ -120,9 +132,12 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             if t >= total:
                 break
             tic = time.perf_counter()
-            init = shifted(plans, n // stride)
+            now = planner if config.horizon == "fixed" else planner.with_knots(
+                remaining_knots(total - t, stride, planner.knots, planner.knot_multiple))
+            init = shifted(plans, n // stride)[:, :now.knots]
+            init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
-            plans = planner.plan(states[-1], guides(left), seed=seed + 1 + replans,
+            plans = now.plan(states[-1], guides(left), seed=seed + 1 + replans,
                                  init=None if config.warm_depth >= 1.0 else init,
                                  init_step=None if config.warm_depth >= 1.0 else depth)
             seconds += time.perf_counter() - tic
@@ -152,4 +167,4 @@ def _execute(env, raw_plans: np.ndarray, states: np.ndarray, n: int) -> tuple[np
     return out, rewards
 
 
-__all__ = ["EvaluationCounter", "ReplanConfig", "ReplanEpisodes", "replan_episodes", "shifted"]
+__all__ = ["EvaluationCounter", "ReplanConfig", "ReplanEpisodes", "remaining_knots", "replan_episodes", "shifted"]

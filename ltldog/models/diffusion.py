@@ -77,6 +77,14 @@ class GaussianDiffusion(nn.Module):
         view.model = BoundCondition(self.model, condition)
         return view
 
+    def with_knots(self, knots: int) -> "GaussianDiffusion":
+        """This diffusion planning `knots` steps instead (a view sharing the weights; a
+        temporal U-Net takes any length its downsampling divides)."""
+        view = copy.copy(self)
+        view._modules = dict(self._modules)
+        view.knots = knots
+        return view
+
     # --- training ------------------------------------------------------------------------
     def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         """Sample q(x_t | x_0)."""

@@ -85,3 +85,22 @@ def test_the_remaining_horizon_shrinks_to_the_episode_end(planner):
     assert out.states.shape == (2, 121, 4) and out.replans == 2
     with pytest.raises(ValueError, match="horizon"):
         ReplanConfig(horizon="forever")
+
+
+def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, monkeypatch):
+    from ltldog.experiments.configs import FormulaSetConfig
+    from ltldog.experiments.ltl_table import maze_trials, table
+    from ltldog.experiments.run import Run
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={"period": 64})
+    monkeypatch.setattr(Run, "planner", lambda self, maze_name: planner)
+    rows = maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_recompute", "ltldog_s_replan"],
+                       formula_sets=("train",), n_trials=1)
+    by = rows.groupby("method")
+    assert list(by.size()) == [4, 4] and (by["evaluations"].mean()["ltldog_s_replan"] > by["evaluations"].mean()["ltldog_s_recompute"])
+    same = rows[rows.method == "ltldog_s_recompute"].reset_index(), rows[rows.method == "ltldog_s_replan"].reset_index()
+    assert (same[0]["wall_cross"] == same[1]["wall_cross"]).all()  # the first plan: the same guide, starts and noise
+    assert set(table(rows)["metric"]) >= {"rollout_sat", "reward", "evaluations"}
+    with pytest.raises(ValueError, match="closed loop with controller C1"):
+        maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_replan"], formula_sets=("train",), controller="C2")

@@ -180,6 +180,25 @@ GENTLE_C2 = C2Config(p_gain=10.0)
 
 
 @dataclass(frozen=True)
+class ReplanConfig:
+    """Closed-loop execution (`ltldog.experiments.replan`, this project's, not the paper's):
+    `period` environment steps executed between replans (a multiple of the planner's stride);
+    `warm_depth`: the fraction of the diffusion steps a replan re-noises the rest of the
+    previous plan to (1.0: every replan starts from pure noise); `horizon`: "fixed" (every
+    replan plans the planner's whole horizon) or "remaining" (only the episode's remaining
+    steps, rounded up to what the U-Net takes, never more than the whole horizon, so the goal
+    is pinned at the episode's end)."""
+    period: int = 32
+    warm_depth: float = 0.25
+    horizon: str = "fixed"
+
+    def __post_init__(self) -> None:
+        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in ("fixed", "remaining"):
+            raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon 'fixed' or "
+                             f"'remaining', got {self}")
+
+
+@dataclass(frozen=True)
 class EvalConfig:
     """Evaluation sizes: random starts for unguided checks; the formula set and trials per
     formula; avoidance groups x trials per group (paper: 10 x 100); controller C2's law; the

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import numpy as np
 import pandas as pd
 
 from ..envs.maze2d import Maze
@@ -19,14 +20,15 @@ from ..paths import artifacts
 from . import maze_planning as mp
 from . import seeds
 from .configs import artifact_key
-from .methods import guidance, method_guides
+from .methods import get_method, guidance, method_guides
 from .profiles import Profile
 from .run import Run
-from .trials import SEED_COLUMNS, cached_trials, group_rows, metric_names, repeat_trials, trial_metrics
+from .replan import EvaluationCounter, replan_episodes
+from .trials import COST_METRICS, SEED_COLUMNS, cached_trials, group_rows, metric_names, repeat_trials, trial_metrics
 from .value_model import Task
 
 PAPER_METHODS = ("diffuser", "ltldog_s", "ltldog_r")
-TRIAL_COLUMNS = ("env", "method", "formulas", "formula", "trial", *SEED_COLUMNS, *metric_names())
+TRIAL_COLUMNS = ("env", "method", "formulas", "formula", "trial", *SEED_COLUMNS, *metric_names(), *COST_METRICS)
 
 
 def evaluation_formulas(profile: Profile, maze: Maze, seed: int = 0) -> dict[str, list]:
@@ -69,25 +71,37 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     frames = []
     for method in methods:
         settings = guidance(method, profile, task, run.seed)
+        closed_loop = get_method(method).replan
+        if closed_loop and controller != "C1":
+            raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=planner.identity, sampling=profile.sampling,
                                guidance=settings, formula_set=profile.evaluation.formula_set, set=set_name,
                                n_trials=n_trials, shard=list(shard), controller=controller,
-                               c2=profile.evaluation.c2, seed=run.seed)
+                               c2=profile.evaluation.c2, seed=run.seed,
+                               **({"replan": profile.replan} if closed_loop else {}))
             path = artifacts() / "trials" / f"{maze_name}-{method}-{set_name}-{k}of{n_shards}-{key}.csv"
             chosen = sets[set_name][k::n_shards]
             stream = ("ltl", maze_name, set_name, k)
 
-            def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream):
+            def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream,
+                     closed_loop=closed_loop):
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts_seed = seeds.stream(run.seed, "starts", *stream)
                 noise_seed = seeds.stream(run.seed, "noise", *stream)
                 starts = mp.random_starts(planner.maze, len(per_row), seed=starts_seed)
-                guide, refiner = method_guides(settings, planner, per_row, progress=run.progress)
-                plans = planner.plan(starts, guide, refiner, seed=noise_seed, progress=run.progress,
-                                     desc=f"{maze_name} {method} {set_name}")
-                metrics = trial_metrics(planner.maze, plans, per_row, controller=controller,
-                                        stride=planner.stride, c2=profile.evaluation.c2, progress=run.progress)
+                if closed_loop:
+                    metrics = closed_loop_metrics(planner, starts, per_row, settings, profile, noise_seed, run.progress)
+                else:
+                    counter = EvaluationCounter(planner)
+                    guide, refiner = method_guides(settings, planner, per_row, progress=run.progress)
+                    plans = planner.plan(starts, guide, refiner, seed=noise_seed, progress=run.progress,
+                                         desc=f"{maze_name} {method} {set_name}")
+                    cost = {"evaluations": np.full(len(per_row), counter.rows / len(per_row))}
+                    counter.close()
+                    metrics = {**trial_metrics(planner.maze, plans, per_row, controller=controller,
+                                               stride=planner.stride, c2=profile.evaluation.c2,
+                                               progress=run.progress), **cost}
                 return pd.DataFrame({"env": maze_name, "method": method, "formulas": set_name,
                                      "formula": [str(f) for f in per_row], "trial": trial, "seed": run.seed,
                                      "starts_seed": starts_seed, "noise_seed": noise_seed, **metrics})
@@ -98,12 +112,25 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     return pd.concat(frames, ignore_index=True)
 
 
+def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool) -> dict:
+    """`trial_metrics` of a closed-loop execution (`replan.replan_episodes` with the profile's
+    `replan`): the plan checks of each episode's first plan, the rollout's of what was executed,
+    and the planning cost per episode (denoiser evaluations)."""
+    out = replan_episodes(planner, starts, formulas,
+                          lambda fs: method_guides(settings, planner, fs, progress=False)[0], profile.replan,
+                          seed=seed, progress_bar=progress)
+    metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None)
+    return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": out.satisfied,
+            "rollout_sat_dtl": mp.satisfaction(planner.maze, out.states, formulas)["dtl"],
+            "evaluations": np.full(len(starts), out.evaluations)}
+
+
 def table(trials: pd.DataFrame, by: Sequence[str] = ("env", "method", "formulas")) -> pd.DataFrame:
     """Tidy table rows (env, method, formulas, metric, mean, std, n_groups, seed, then any further
     `by` columns such as `controller`) from trial rows: per `by` group, each group of the
     protocol = one trial of every formula (the `trial` column); `seed` is the run's root seed."""
     by = list(by)
-    metrics = [c for c in trials.columns if c in metric_names()]
+    metrics = [c for c in trials.columns if c in metric_names() + COST_METRICS]
     rows = []
     for keys, part in trials.groupby(by, sort=False):
         values = {m: part[m].to_numpy() for m in metrics}

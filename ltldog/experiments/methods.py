@@ -32,6 +32,7 @@ class Method:
     recompute: bool = False  # LTLDoG-S: recompute the gradient per repeat (the project's variant)
     refine: bool = False  # LTLDoG-S, then refine the failing plans (the project's variant)
     pool: str | None = None  # LTLDoG-R: the value net's pooling; None: the profile's
+    replan: bool = False  # executed closed loop, replanning with the progressed formula (profile.replan)
 
 
 METHODS = {m.name: m for m in (
@@ -45,6 +46,8 @@ METHODS = {m.name: m for m in (
     Method("ltldog_s_refine", "posterior", refine=True),
     Method("ltldog_r_meanpool", "regressor", pool="mean"),  # value net pools by mean only
     Method("ltldog_r_flatten", "regressor", pool="flatten"),  # the authors' value net: no pooling
+    Method("ltldog_s_replan", "posterior", recompute=True, replan=True),  # closed loop (not in the paper)
+    Method("ltldog_r_replan", "regressor", replan=True),
 )}
 
 

@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 
 from .configs import (
     MAZES, CBFConfig, DataConfig, EvalConfig, FormulaSetConfig, LearnedGuidanceConfig, PlannerConfig, PolicyConfig,
-    PosteriorConfig,
-    SamplingConfig, TrainConfig, ValueConfig, as_data, for_maze)
+    PosteriorConfig, ReplanConfig, SamplingConfig, TrainConfig, ValueConfig, as_data, for_maze)
 
 __all__ = ["MAZES", "PROFILES", "Profile", "get_profile"]
 
@@ -43,6 +42,7 @@ class Profile:
     value_train: TrainConfig = field(default_factory=lambda: dataclasses.replace(_train(125_000), grad_accum=1))
     cbf: CBFConfig = field(default_factory=CBFConfig)
     evaluation: EvalConfig = field(default_factory=EvalConfig)
+    replan: ReplanConfig = field(default_factory=ReplanConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     policy_train: TrainConfig = field(default_factory=lambda: TrainConfig(
         steps={"h16": 5000 * _STEPS_PER_EPOCH["h16"], "h192": 200 * _STEPS_PER_EPOCH["h192"]}, batch_size=1024,

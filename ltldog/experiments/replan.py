@@ -22,26 +22,9 @@ from tqdm import tqdm
 
 from ..envs.control import C1
 from ..ltl import Formula, check, progress, verdict
+from .configs import ReplanConfig
 from .maze_planning import upsample_plans
 from .planner import GuideFactory, Planner
-
-
-@dataclass(frozen=True)
-class ReplanConfig:
-    """`period`: environment steps executed between replans (a multiple of the planner's
-    stride); `warm_depth`: the fraction of the diffusion steps a replan re-noises the rest of
-    the previous plan to (1.0: every replan starts from pure noise); `horizon`: "fixed" (every
-    replan plans the planner's whole horizon) or "remaining" (only the episode's remaining
-    steps, rounded up to what the U-Net takes, never more than the whole horizon, so the goal
-    is pinned at the episode's end)."""
-    period: int = 32
-    warm_depth: float = 0.25
-    horizon: str = "fixed"
-
-    def __post_init__(self) -> None:
-        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in ("fixed", "remaining"):
-            raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon 'fixed' or "
-                             f"'remaining', got {self}")
 
 
 @dataclass

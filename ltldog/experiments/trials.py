@@ -24,6 +24,7 @@ SEED_COLUMNS = ("seed", "starts_seed", "noise_seed")  # the root seed and the st
 PLAN_METRICS = ("wall_cross", "goal_reached")
 FORMULA_METRICS = ("planning_sat", "planning_sat_dtl")
 ROLLOUT_METRICS = ("reward", "rollout_sat", "rollout_sat_dtl")
+COST_METRICS = ("evaluations",)  # denoiser rows per episode (seconds, machine-dependent, are benchmarks')
 
 
 def metric_names(*, formulas: bool = True, controller: bool = True) -> tuple[str, ...]:

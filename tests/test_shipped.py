@@ -106,3 +106,16 @@ def test_ship_planners_keeps_the_provenance_of_a_model_a_study_trained(first, tm
     entry = shipped.ship_planners("smoke", ["umaze"], workers=1, command="make planners PROFILE=smoke")["umaze"]
     assert entry["command"] == "test" and entry["checks"]["trained_here"] is False
     assert "planner-length study" in entry["note"]
+
+
+@pytest.mark.parametrize("maze_name", ["umaze", "medium", "large"])
+def test_a_fresh_cache_finds_the_shipped_laptop_planners_and_trains_nothing(maze_name, tmp_path, monkeypatch):
+    laptop = get_profile("laptop")
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")
+    monkeypatch.setattr(planner_module, "_train_planner", no_training)
+    folder, identity = planner_folder(laptop, maze_name)
+    assert shipped.shelved(folder.name) is not None, f"no shipped weights for the laptop {maze_name} planner: make planners"
+    planner = ensure_planner(laptop, maze_name, progress=False)
+    assert planner.identity == identity and planner.knots == laptop.knots(maze_name)
+    assert not (tmp_path / "cache" / "minari").exists()  # not even the data set was needed

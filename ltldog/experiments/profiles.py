@@ -100,13 +100,17 @@ def _smoke() -> Profile:
 
 def _laptop() -> Profile:
     # Data: all three paper-size streams take about 6.5 minutes on one core (benchmarks/README.md).
-    # Planner: the paper's horizons at stride 4, a smaller U-Net, 256 diffusion steps sampled
-    # at 64, bf16 autocast; training steps sized to the budget (README).
+    # Planner: the paper's horizons at stride 16 with map features, a smaller U-Net, 256
+    # diffusion steps sampled at 64, fp32 at batch 256 (7.5x the windows per second of stride 4,
+    # batch 64, bf16 on this CPU); the lengths of the planner study, whose weights ship in
+    # ltldog/weights/ (docs/planner-study.md).
     common = dict(batch_size=64, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True)
     return Profile(
         "laptop",
-        planner=PlannerConfig(stride=4, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256, prediction="v"),
-        planner_train=TrainConfig(steps={"umaze": 8000, "medium": 20000, "large": 12000}, **common),
+        planner=PlannerConfig(stride=16, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256, prediction="v",
+                              map_features=True),
+        planner_train=TrainConfig(steps={"umaze": 4000, "medium": 18000, "large": 8000}, batch_size=256, lr=1e-3,
+                                  warmup=200, ema_start=500, checkpoint_every=2000, eval_every=2000),
         sampling=SamplingConfig(sampling_steps=64),
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),

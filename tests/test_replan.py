@@ -104,3 +104,11 @@ def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, m
     assert set(table(rows)["metric"]) >= {"rollout_sat", "reward", "evaluations"}
     with pytest.raises(ValueError, match="closed loop with controller C1"):
         maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_replan"], formula_sets=("train",), controller="C2")
+
+
+def test_decided_formulas_are_replanned_unguided(planner):
+    starts = mp.random_starts(planner.maze, 3, seed=6)
+    guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
+    out = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
+                          ReplanConfig(period=100), seed=0)
+    assert list(out.satisfied) == [True, False, True] and list(out.decided) == [100, 100, 100]

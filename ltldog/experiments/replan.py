@@ -5,8 +5,8 @@ with controller C1 for `period` environment steps, progresses the episode's form
 labels it has executed (`ltldog.ltl.progress`), and replans from the state reached with the
 formula that remains, warm-started from the rest of the previous plan (re-noised to
 `warm_depth` of the diffusion steps, so a replan takes that fraction of the reverse steps).
-A formula that progression has decided is no longer guided: `true` and `false` have a constant
-value and so no gradient, and the plan only heads for the goal. All episodes are planned
+An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
+plan only heads for the goal. All episodes are planned
 together; one simulator is reused, set to each episode's state in turn (a point mass's state
 is its position and velocity, so this continues the episode exactly).
 """
@@ -120,9 +120,8 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             init = shifted(plans, n // stride)[:, :now.knots]
             init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
-            plans = now.plan(states[-1], guides(left), seed=seed + 1 + replans,
-                                 init=None if config.warm_depth >= 1.0 else init,
-                                 init_step=None if config.warm_depth >= 1.0 else depth)
+            plans = _replan(now, states[-1], left, guides, seed=seed + 1 + replans,
+                            init=None if config.warm_depth >= 1.0 else init, init_step=depth)
             seconds += time.perf_counter() - tic
             replans += 1
         bar.close()
@@ -133,6 +132,20 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
     labels = maze.label(torch.as_tensor(traj[..., :2])).numpy()
     return ReplanEpisodes(traj, labels, np.stack(rewards, 1), left, check(list(formulas), labels > 0, props),
                           decided, replans, counter.rows / len(starts), seconds / len(starts), first_plans)
+
+
+def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, *, seed: int,
+            init: np.ndarray | None, init_step: int) -> np.ndarray:
+    """New plans from `states`: the episodes whose formula is still open guided by it, the
+    decided ones unguided (they only head for the goal)."""
+    open_rows = np.array([verdict(f) is None for f in formulas])
+    plans = np.zeros((len(states), planner.knots, 4))
+    for rows, guided in ((np.flatnonzero(open_rows), True), (np.flatnonzero(~open_rows), False)):
+        if len(rows):
+            plans[rows] = planner.plan(states[rows], guides([formulas[i] for i in rows]) if guided else None,
+                                       seed=seed, init=None if init is None else init[rows],
+                                       init_step=None if init is None else init_step)
+    return plans
 
 
 def _execute(env, raw_plans: np.ndarray, states: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -52,6 +52,8 @@ class PosteriorGuide(Guide):
         with torch.enable_grad():
             x = x.detach().requires_grad_(True)
             value = self.value_fn(self._x0(diffusion, x, step, cond), rows)
+            if not value.requires_grad:  # formulas decided to true / false: a constant value
+                return torch.zeros_like(x)
             (grad,) = torch.autograd.grad(value.sum(), x)
         return grad
 

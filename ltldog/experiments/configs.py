@@ -190,7 +190,7 @@ class ReplanConfig:
     is pinned at the episode's end)."""
     period: int = 32
     warm_depth: float = 0.25
-    horizon: str = "fixed"
+    horizon: str = "remaining"
 
     def __post_init__(self) -> None:
         if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in ("fixed", "remaining"):

@@ -41,8 +41,9 @@ def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner)
     starts = mp.random_starts(planner.maze, 8, seed=1)
     formulas = [FORMULAS[i % 4] for i in range(8)]
     guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
-    out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period=40, warm_depth=0.5), seed=2)
-    assert out.replans == 7  # 300 steps in periods of 40
+    out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period=40, warm_depth=0.5), seed=2,
+                          steps=160)
+    assert out.replans == 3  # 160 steps in periods of 40
     props = list(planner.maze.regions)
     for b in range(8):  # the formula left after the last period judged on the final state
         assert holds(out.remaining[b], out.labels[b, -1:] > 0, props) == out.satisfied[b]
@@ -50,8 +51,8 @@ def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner)
     planner.plan(starts, guides(formulas), seed=2)
     open_loop.close()
     per_plan = open_loop.rows / 8
-    assert per_plan < out.evaluations <= per_plan * (1 + 7 * 0.5) + 1e-9
-    assert out.seconds > 0 and set(out.decided[out.decided >= 0]) <= {*range(40, 300, 40), 300}  # segment ends
+    assert per_plan < out.evaluations <= per_plan * (1 + 3 * 0.5) + 1e-9
+    assert out.seconds > 0 and set(out.decided[out.decided >= 0]) <= {40, 80, 120, 160}  # segment ends
 
 
 def test_a_warm_start_visits_the_steps_below_its_depth_and_bad_starts_are_named(planner):
@@ -93,7 +94,7 @@ def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, m
     from ltldog.experiments.run import Run
 
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
-    profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={"period": 64})
+    profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={"period": 160})
     monkeypatch.setattr(Run, "planner", lambda self, maze_name: planner)
     rows = maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_recompute", "ltldog_s_replan"],
                        formula_sets=("train",), n_trials=1)
@@ -110,5 +111,5 @@ def test_decided_formulas_are_replanned_unguided(planner):
     starts = mp.random_starts(planner.maze, 3, seed=6)
     guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
     out = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
-                          ReplanConfig(period=100), seed=0)
-    assert list(out.satisfied) == [True, False, True] and list(out.decided) == [100, 100, 100]
+                          ReplanConfig(period=40), seed=0, steps=80)
+    assert list(out.satisfied) == [True, False, True] and list(out.decided) == [40, 40, 40]

@@ -120,8 +120,8 @@ def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, s
                           lambda fs: method_guides(settings, planner, fs, progress=False)[0], profile.replan,
                           seed=seed, progress_bar=progress)
     metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None)
-    return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": out.satisfied,
-            "rollout_sat_dtl": mp.satisfaction(planner.maze, out.states, formulas)["dtl"],
+    rolled = mp.satisfaction(planner.maze, out.states, formulas)
+    return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],
             "evaluations": np.full(len(starts), out.evaluations)}
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..envs.control import C1
+from ..envs.control import rollout
 from ..ltl import Formula, check, progress, verdict
 from .configs import ReplanConfig
 from .maze_planning import upsample_plans
@@ -103,7 +103,7 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
         bar = tqdm(total=total, desc="closed loop", disable=not progress_bar)
         while t < total:
             n = min(config.period, total - t)
-            segment, reward = _execute(env, upsample_plans(plans, stride), states[-1], n)
+            segment, reward = _execute(env, maze, upsample_plans(plans, stride), states[-1], n)
             states += list(segment.transpose(1, 0, 2))
             rewards += list(reward.T)
             labels = maze.label(torch.as_tensor(np.stack(states[t:t + n], 1)[..., :2])).numpy() > 0
@@ -148,19 +148,15 @@ def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guide
     return plans
 
 
-def _execute(env, raw_plans: np.ndarray, states: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each episode's C1 tracking of its raw-step plan for `n` steps from its state: states
-    (B, n, 4) after each step and rewards (B, n)."""
-    out, rewards = np.zeros((len(states), n, 4)), np.zeros((len(states), n))
+def _execute(env, maze, raw_plans: np.ndarray, states: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's C1 tracking (`control.rollout`) of its raw-step plan for `n` steps from
+    its state: states (B, n, 4) after each step and rewards (B, n)."""
+    runs = []
     for b, (plan, state) in enumerate(zip(raw_plans, states)):
-        env.reset(seed=b)  # each episode within its own time limit
-        env.set_state(state)
-        ctrl, s = C1(plan), state
-        for k in range(n):
-            obs, r, _, _, _ = env.step(ctrl.action(s))
-            s = obs["observation"].copy()
-            out[b, k], rewards[b, k] = s, r
-    return out, rewards
+        plan = plan.copy()
+        plan[0] = state  # start exactly where the episode is (the plan's first knot is its pinned copy)
+        runs.append(rollout(maze, plan, "C1", seed=b, steps=n, env=env))
+    return np.stack([r.states[1:] for r in runs]), np.stack([r.rewards for r in runs])
 
 
 __all__ = ["EvaluationCounter", "ReplanConfig", "ReplanEpisodes", "remaining_knots", "replan_episodes", "shifted"]

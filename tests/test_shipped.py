@@ -1,12 +1,16 @@
 """Shipped weights: restored instead of trained when their key matches, never when damaged or
 switched off; a shelved shorter training warm-starts a longer one."""
+import dataclasses
 import shutil
 
+import numpy as np
 import pytest
 import torch
 
 from ltldog.experiments import planner as planner_module
 from ltldog.experiments import shipped
+from ltldog.experiments.configs import SamplingConfig
+from ltldog.experiments.maze_planning import random_starts
 from ltldog.experiments.planner import ensure_planner, planner_folder
 from ltldog.experiments.profiles import get_profile
 
@@ -48,9 +52,10 @@ def test_matching_shipped_weights_are_restored_instead_of_trained(trained, monke
                if v.is_floating_point())
     monkeypatch.setattr(planner_module, "_train_planner", no_training)
     restored = ensure_planner(SMOKE, "umaze", progress=False)
+    buffers = {name for name, _ in original.diffusion.named_buffers()}
     for (name, a), b in zip(original.diffusion.state_dict().items(), restored.diffusion.state_dict().values()):
-        assert b.dtype == a.dtype, name
-        torch.testing.assert_close(b, a.half().to(a.dtype), rtol=0, atol=0)
+        assert b.dtype == a.dtype, name  # parameters rounded to 16 bits, the schedule exact
+        torch.testing.assert_close(b, a if name in buffers else a.half().to(a.dtype), rtol=0, atol=0)
     assert restored.identity == original.identity
 
 
@@ -119,3 +124,6 @@ def test_a_fresh_cache_finds_the_shipped_laptop_planners_and_trains_nothing(maze
     planner = ensure_planner(laptop, maze_name, progress=False)
     assert planner.identity == identity and planner.knots == laptop.knots(maze_name)
     assert not (tmp_path / "cache" / "minari").exists()  # not even the data set was needed
+    plans = dataclasses.replace(planner, sampling=SamplingConfig(sampling_steps=4)).plan(
+        random_starts(planner.maze, 2, seed=0), seed=0)  # the 16-bit copy samples finite plans
+    assert np.isfinite(plans).all()

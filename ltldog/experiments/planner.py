@@ -25,6 +25,7 @@ from ..guidance import Guide, sample
 from ..integrity import usable, verified_file
 from ..ltl import Formula, evaluate
 from ..models.diffusion import Cond, GaussianDiffusion
+from ..models.loading import load_weights
 from ..models.map_features import N_FEATURES as N_MAP_FEATURES, MapFeatures
 from ..models.temporal import TemporalUnet
 from ..paths import artifacts
@@ -50,7 +51,9 @@ class Planner:
     """A trained Diffuser for one maze. Plans are normalised (B, knots, 6) = [action (2),
     observation (x, y, vx, vy)]; `normalizer` maps them to world units. `stride`: raw steps
     between knots; `max_knot_step`: the longest knot-to-knot position step of the training
-    windows (normalised), for refinement; `identity`: what the cached model was built from."""
+    windows (normalised), for refinement; `identity`: what the cached model was built from;
+    `goal_knot`: the knot the goal is pinned at (None: the last; the knots after it are free and
+    `positions`, so every formula value, ends there)."""
 
     diffusion: GaussianDiffusion
     normalizer: Normalizer
@@ -60,6 +63,7 @@ class Planner:
     max_knot_step: float | None = None
     identity: dict = dataclasses.field(default_factory=dict)
     device: str | torch.device = "cpu"
+    goal_knot: int | None = None
 
     def __post_init__(self) -> None:
         self.diffusion = self.diffusion.to(self.device).eval()
@@ -72,6 +76,18 @@ class Planner:
         """The same planner planning `knots` knots (goal pinned at the last)."""
         return dataclasses.replace(self, diffusion=self.diffusion.with_knots(knots))
 
+    def with_goal_at(self, knot: int) -> "Planner":
+        """The same planner with the goal pinned at `knot` (1 .. knots - 1) instead of the last
+        knot: the plan keeps the trained length, and its formula values read knots 0 .. `knot`."""
+        if not 1 <= knot < self.knots:
+            raise ValueError(f"goal knot {knot} is outside 1 .. {self.knots - 1}")
+        return dataclasses.replace(self, goal_knot=None if knot == self.knots - 1 else knot)
+
+    @property
+    def goal_index(self) -> int:
+        """The knot the goal is pinned at."""
+        return self.knots - 1 if self.goal_knot is None else self.goal_knot
+
     @property
     def knot_multiple(self) -> int:
         """What a plan's knot count must be a multiple of (the U-Net's downsampling)."""
@@ -83,15 +99,17 @@ class Planner:
         return dataclasses.replace(self, maze=maze)
 
     def conditions(self, starts: np.ndarray) -> Cond:
-        """Inpainting targets: each start state (B, 4) at knot 0, the goal with zero velocity last."""
+        """Inpainting targets: each start state (B, 4) at knot 0, the goal with zero velocity at
+        `goal_index` (the last knot unless pinned earlier)."""
         obs = self.normalizer["observation"]
         goal = np.broadcast_to(np.r_[self.maze.goal_xy, 0.0, 0.0], starts.shape)
         norm = lambda s: torch.tensor(obs.normalize(np.asarray(s, dtype=float)), dtype=torch.float32)  # noqa: E731
-        return {0: norm(starts).to(self.device), self.knots - 1: norm(goal).to(self.device)}
+        return {0: norm(starts).to(self.device), self.goal_index: norm(goal).to(self.device)}
 
     def positions(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser)."""
-        return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
+        """(B, H, 6) normalised plans -> (B, goal_index + 1, 2) world xy up to the goal (all H
+        unless the goal is pinned earlier), differentiable (clipped as Diffuser)."""
+        return self.normalizer["position"].unnormalize(x[..., : self.goal_index + 1, self.normalizer.fields["position"]])
 
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of
@@ -233,7 +251,7 @@ def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: di
     config = PlannerConfig(**{k: v for k, v in stored["planner"].items() if k != "type"})
     normalizer, maze = Normalizer.from_state_dict(state["normalizer"]), maze2d.make(stored["maze"])
     diffusion = build_diffusion(dataclasses.replace(config, dim_mults=tuple(config.dim_mults)), maze, normalizer)
-    diffusion.load_state_dict(state["ema"])
+    load_weights(diffusion, state["ema"])
     return Planner(diffusion, normalizer, maze,
                    sampling, stride=state["stride"], max_knot_step=state["max_knot_step"], identity=stored,
                    device=device)

@@ -32,6 +32,7 @@ from ..guidance import Guide, sample
 from ..integrity import digest, usable, verified_file
 from ..models.conditional_unet import ConditionalUnet1D
 from ..models.diffusion import GaussianDiffusion
+from ..models.loading import load_weights
 from ..paths import artifacts
 from . import seeds
 from .artifacts import build_lock, load_checkpoint
@@ -139,7 +140,7 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
                             "version": __version__, "steps_per_second": state["steps_per_second"]}, tmp)
         saved = load_checkpoint(final, identity)
     diffusion = build_policy_diffusion(config, task)
-    diffusion.load_state_dict(saved["ema"])
+    load_weights(diffusion, saved["ema"])
     return DiffusionPolicy(diffusion, Normalizer.from_state_dict(saved["normalizer"]), task,
                            sampling_steps=config.sampling_steps, device=device)
 

@@ -30,6 +30,7 @@ from .. import __version__
 from ..data.windows import endpoint_conditions
 from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
+from ..models.loading import load_weights
 from .artifacts import ArtifactMismatch, config_diff, try_lock
 from .configs import TrainConfig, as_data
 
@@ -167,8 +168,8 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
         gen.set_state(state["torch_rng"])
     elif warm_from is not None:
         weights, step = warm_from
-        model.load_state_dict(weights)
-        ema.load_state_dict(weights)
+        load_weights(model, weights)  # the schedule stays the model's own, not a 16-bit copy
+        load_weights(ema, weights)
     else:  # fail fast: one forward and backward pass before the long loop
         loss_of(draw(np.random.default_rng(0), 2), None, loss_fn).backward()  # not compiled: B = 2 once
         model.zero_grad(set_to_none=True)

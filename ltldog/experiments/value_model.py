@@ -26,6 +26,7 @@ from ..envs import maze2d
 from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..models.diffusion import apply_conditioning, noise_schedule, q_sample
+from ..models.loading import load_weights
 from ..models.regressor import ValueNet
 from ..paths import artifacts
 from . import seeds
@@ -189,7 +190,7 @@ def ensure_value_model(spec: ValueModelSpec, *, progress: bool = True) -> ValueM
     with build_lock(folder):
         if not usable(final, rebuild):
             _train_value_model(model, spec, task, identity, folder, progress)
-        model.load_state_dict(load_checkpoint(final, identity, rebuild=rebuild)["ema"])
+        load_weights(model, load_checkpoint(final, identity, rebuild=rebuild)["ema"])
     return model.eval()
 
 

@@ -48,7 +48,7 @@ def main() -> None:
     ap.add_argument("--formulas", type=int, default=40)
     ap.add_argument("--periods", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--depths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
-    ap.add_argument("--horizons", nargs="+", default=["remaining"], help="remaining and / or fixed")
+    ap.add_argument("--horizons", nargs="+", default=["pinned"], help="pinned, remaining and / or fixed")
     args = ap.parse_args()
     laptop = get_profile(args.profile)
     train = fields(args.train)
@@ -58,7 +58,7 @@ def main() -> None:
     planner = ensure_planner(profile, args.maze, progress=False)
     sets = evaluation_formulas(profile, planner.maze)
     settings = guidance(args.method, profile, Task(args.maze, "ltl", tuple(sets["train"])))
-    guides = lambda fs: method_guides(settings, planner, fs, progress=False)[0]  # noqa: E731
+    guides = lambda now, fs: method_guides(settings, now, fs, progress=False)[0]  # noqa: E731
     props = list(planner.maze.regions)
     print(f"{args.maze}, {args.method}, planner {fields(args.planner)} {train}, {torch.get_num_threads()} threads\n")
     print("| formulas | execution | rollout sat % [95%] | goal at end % [95%] | reward | evaluations / episode | "
@@ -67,7 +67,7 @@ def main() -> None:
         formulas = sets[set_name][: args.formulas]
         starts = mp.random_starts(planner.maze, len(formulas), seed=7)
         counter, tic = EvaluationCounter(planner), time.perf_counter()
-        plans = planner.plan(starts, guides(formulas), seed=11)
+        plans = planner.plan(starts, guides(planner, formulas), seed=11)
         seconds, evals = (time.perf_counter() - tic) / len(formulas), counter.rows / len(formulas)
         counter.close()
         rolled = mp.execute(planner.maze, plans, stride=planner.stride)

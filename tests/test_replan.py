@@ -24,7 +24,7 @@ def planner(tmp_path_factory):
         yield ensure_planner(SMOKE, "umaze", progress=False)
 
 
-def unguided(formulas):
+def unguided(planner, formulas):
     return None
 
 
@@ -40,7 +40,7 @@ def test_without_replans_it_is_the_open_loop_rollout(planner):
 def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner):
     starts = mp.random_starts(planner.maze, 8, seed=1)
     formulas = [FORMULAS[i % 4] for i in range(8)]
-    guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
+    guides = lambda now, fs: method_guides(guidance("ltldog_s", SMOKE, None), now, fs, progress=False)[0]  # noqa: E731
     out = replan_episodes(planner, starts, formulas, guides, ReplanConfig(period=40, warm_depth=0.5), seed=2,
                           steps=160)
     assert out.replans == 3  # 160 steps in periods of 40
@@ -48,7 +48,7 @@ def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner)
     for b in range(8):  # the formula left after the last period judged on the final state
         assert holds(out.remaining[b], out.labels[b, -1:] > 0, props) == out.satisfied[b]
     open_loop = EvaluationCounter(planner)
-    planner.plan(starts, guides(formulas), seed=2)
+    planner.plan(starts, guides(planner, formulas), seed=2)
     open_loop.close()
     per_plan = open_loop.rows / 8
     assert per_plan < out.evaluations <= per_plan * (1 + 3 * 0.5) + 1e-9
@@ -88,6 +88,22 @@ def test_the_remaining_horizon_shrinks_to_the_episode_end(planner):
         ReplanConfig(horizon="forever")
 
 
+def test_the_pinned_horizon_keeps_the_length_and_ends_the_plan_at_the_goal(planner):
+    pinned = planner.with_goal_at(3)
+    starts = mp.random_starts(planner.maze, 2, seed=0)
+    cond = pinned.conditions(starts)
+    assert sorted(cond) == [0, 3] and pinned.knots == planner.knots
+    plans = pinned.plan(starts, seed=0)
+    np.testing.assert_allclose(plans[:, 3, :2], np.broadcast_to(planner.maze.goal_xy, (2, 2)), atol=1e-5)
+    assert pinned.positions(pinned.normalised(plans)).shape == (2, 4, 2)  # formula values end at the goal
+    assert planner.with_goal_at(planner.knots - 1).goal_knot is None
+    with pytest.raises(ValueError, match="goal knot"):
+        planner.with_goal_at(planner.knots)
+    out = replan_episodes(planner, starts, FORMULAS[:2], unguided, ReplanConfig(period=40, horizon="pinned"),
+                          seed=0, steps=120)
+    assert out.states.shape == (2, 121, 4) and out.replans == 2
+
+
 def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, monkeypatch):
     from ltldog.experiments.configs import FormulaSetConfig
     from ltldog.experiments.ltl_table import maze_trials, table
@@ -109,7 +125,7 @@ def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, m
 
 def test_decided_formulas_are_replanned_unguided(planner):
     starts = mp.random_starts(planner.maze, 3, seed=6)
-    guides = lambda fs: method_guides(guidance("ltldog_s", SMOKE, None), planner, fs, progress=False)[0]  # noqa: E731
+    guides = lambda now, fs: method_guides(guidance("ltldog_s", SMOKE, None), now, fs, progress=False)[0]  # noqa: E731
     out = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
                           ReplanConfig(period=40), seed=0, steps=80)
     assert list(out.satisfied) == [True, False, True] and list(out.decided) == [40, 40, 40]

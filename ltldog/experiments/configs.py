@@ -179,23 +179,27 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
+HORIZON_POLICIES = ("pinned", "remaining", "fixed")
+
+
 @dataclass(frozen=True)
 class ReplanConfig:
     """Closed-loop execution (`ltldog.experiments.replan`, this project's, not the paper's):
     `period` environment steps executed between replans (a multiple of the planner's stride);
     `warm_depth`: the fraction of the diffusion steps a replan re-noises the rest of the
-    previous plan to (1.0: every replan starts from pure noise); `horizon`: "fixed" (every
-    replan plans the planner's whole horizon) or "remaining" (only the episode's remaining
-    steps, rounded up to what the U-Net takes, never more than the whole horizon, so the goal
-    is pinned at the episode's end)."""
+    previous plan to (1.0: every replan starts from pure noise); `horizon`: where a replan puts
+    the goal: "pinned" (the planner's trained length, the goal pinned at the knot of the
+    episode's end, the knots after it free and unjudged), "remaining" (the plan shortened to
+    the episode's remaining steps, rounded up to what the U-Net takes) or "fixed" (the whole
+    horizon ahead at every replan)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"
 
     def __post_init__(self) -> None:
-        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in ("fixed", "remaining"):
-            raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon 'fixed' or "
-                             f"'remaining', got {self}")
+        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in HORIZON_POLICIES:
+            raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon one of "
+                             f"{HORIZON_POLICIES}, got {self}")
 
 
 @dataclass(frozen=True)

@@ -117,7 +117,7 @@ def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, s
     `replan`): the plan checks of each episode's first plan, the rollout's of what was executed,
     and the planning cost per episode (denoiser evaluations)."""
     out = replan_episodes(planner, starts, formulas,
-                          lambda fs: method_guides(settings, planner, fs, progress=False)[0], profile.replan,
+                          lambda now, fs: method_guides(settings, now, fs, progress=False)[0], profile.replan,
                           seed=seed, progress_bar=progress)
     metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None)
     rolled = mp.satisfaction(planner.maze, out.states, formulas)

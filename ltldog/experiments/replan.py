@@ -5,6 +5,10 @@ with controller C1 for `period` environment steps, progresses the episode's form
 labels it has executed (`ltldog.ltl.progress`), and replans from the state reached with the
 formula that remains, warm-started from the rest of the previous plan (re-noised to
 `warm_depth` of the diffusion steps, so a replan takes that fraction of the reverse steps).
+The horizon policy (`ReplanConfig.horizon`) says where each replan puts the goal: "pinned"
+keeps the planner's trained length and pins the goal at the knot of the episode's end (the
+knots after it are free, unexecuted and unjudged); "remaining" shortens the plan to the
+episode's end; "fixed" puts the goal a whole horizon ahead at every replan.
 An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
 plan only heads for the goal. All episodes are planned
 together; one simulator is reused, set to each episode's state in turn (a point mass's state
@@ -77,11 +81,11 @@ def remaining_knots(steps: int, stride: int, full: int, multiple: int) -> int:
 
 
 def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
-                    guides: Callable[[list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
+                    guides: Callable[[Planner, list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
                     *, seed: int, steps: int | None = None, progress_bar: bool = False) -> ReplanEpisodes:
     """Execute one episode per start (B, 4) and formula, replanning every `config.period`
-    steps with the progressed formulas; `guides(formulas)` makes the guide factory of a list of
-    per-row formulas (None: unguided). `steps`: the episode length (default the maze's)."""
+    steps with the progressed formulas; `guides(planner, formulas)` makes the guide factory of a
+    list of per-row formulas for the planner of that replan (None: unguided). `steps`: the episode length (default the maze's)."""
     maze, stride = planner.maze, planner.stride
     if config.period % stride:
         raise ValueError(f"replan period {config.period} is not a multiple of the planner's stride {stride}")
@@ -93,7 +97,8 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
                        round(config.warm_depth * planner.diffusion.n_diffusion_steps) - 1))
     counter, seconds, replans = EvaluationCounter(planner), 0.0, 0
     tic = time.perf_counter()
-    plans = planner.plan(starts, guides(left), seed=seed)
+    now = _horizon(planner, config.horizon, total, 0)
+    plans = now.plan(starts, guides(now, left), seed=seed)
     seconds += time.perf_counter() - tic
     first_plans = plans
     states, rewards = [np.asarray(starts, dtype=float)], []
@@ -103,7 +108,8 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
         bar = tqdm(total=total, desc="closed loop", disable=not progress_bar)
         while t < total:
             n = min(config.period, total - t)
-            segment, reward = _execute(env, maze, upsample_plans(plans, stride), states[-1], n)
+            executed = upsample_plans(plans[:, : now.goal_index + 1], stride)
+            segment, reward = _execute(env, maze, executed, states[-1], n)
             states += list(segment.transpose(1, 0, 2))
             rewards += list(reward.T)
             labels = maze.label(torch.as_tensor(np.stack(states[t:t + n], 1)[..., :2])).numpy() > 0
@@ -115,8 +121,7 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             if t >= total:
                 break
             tic = time.perf_counter()
-            now = planner if config.horizon == "fixed" else planner.with_knots(
-                remaining_knots(total - t, stride, planner.knots, planner.knot_multiple))
+            now = _horizon(planner, config.horizon, total, t)
             init = shifted(plans, n // stride)[:, :now.knots]
             init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
@@ -134,6 +139,15 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
                           decided, replans, counter.rows / len(starts), seconds / len(starts), first_plans)
 
 
+def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner:
+    """The planner of a replan at step `t` of a `total`-step episode under a horizon policy."""
+    if policy == "fixed":
+        return planner
+    if policy == "remaining":
+        return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple))
+    return planner.with_goal_at(min(planner.knots - 1, max(1, -(-(total - t) // planner.stride))))
+
+
 def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, *, seed: int,
             init: np.ndarray | None, init_step: int) -> np.ndarray:
     """New plans from `states`: the episodes whose formula is still open guided by it, the
@@ -142,7 +156,7 @@ def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guide
     plans = np.zeros((len(states), planner.knots, 4))
     for rows, guided in ((np.flatnonzero(open_rows), True), (np.flatnonzero(~open_rows), False)):
         if len(rows):
-            plans[rows] = planner.plan(states[rows], guides([formulas[i] for i in rows]) if guided else None,
+            plans[rows] = planner.plan(states[rows], guides(planner, [formulas[i] for i in rows]) if guided else None,
                                        seed=seed, init=None if init is None else init[rows],
                                        init_step=None if init is None else init_step)
     return plans

@@ -67,3 +67,30 @@ def test_too_short_stream_is_a_clear_error(data):
     maze, stream = data
     with pytest.raises(ValueError, match="generate a longer stream"):
         WindowDataset(stream, maze, knots=100_000)
+
+
+def test_any_goal_knot_pins_one_random_interior_knot_per_batch(data):
+    from ltldog.experiments.train import window_batches
+
+    maze, stream = data
+    dataset = WindowDataset(stream, maze, knots=8, stride=4)
+    index = dataset.split()[0]
+    last = window_batches(dataset, index)(np.random.default_rng(0), 5)[1]
+    assert sorted(last) == [0, 7]
+    seen = set()
+    for k in range(30):
+        x0, cond = window_batches(dataset, index, "any")(np.random.default_rng(k), 5)
+        (goal,) = set(cond) - {0}
+        seen.add(goal)
+        np.testing.assert_array_equal(cond[goal].numpy(), x0[:, goal, 2:].numpy())
+    assert seen <= set(range(1, 8)) and len(seen) >= 5
+
+
+def test_an_option_at_its_default_leaves_the_cache_key_alone():
+    from ltldog.experiments.configs import PlannerConfig, as_data, config_hash
+
+    assert "goal_knots" not in as_data(PlannerConfig())
+    assert as_data(PlannerConfig(goal_knots="any"))["goal_knots"] == "any"
+    assert config_hash(PlannerConfig(goal_knots="any")) != config_hash(PlannerConfig())
+    with pytest.raises(ValueError, match="goal_knots"):
+        PlannerConfig(goal_knots="middle")

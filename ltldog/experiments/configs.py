@@ -42,7 +42,10 @@ class PlannerConfig:
     (`dim`, `dim_mults`); the DDPM's `n_diffusion_steps` and what its network predicts:
     x0 (the authors' Maze2d Diffuser), epsilon or v. `map_features` (this project's option,
     not the authors'): the network also reads, per knot, the walls around its noisy position
-    (`ltldog.models.map_features`)."""
+    (`ltldog.models.map_features`). `goal_knots` (this project's option): which knot of a
+    training window is pinned as its goal, "last" (Diffuser) or "any" (a random knot per batch,
+    the knots after it free), so that a goal pinned inside a plan is honoured (the "pinned"
+    closed-loop horizon, `ReplanConfig`)."""
     horizon_steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(256, 384, 512))
     stride: int = 1
     dim: int = 32
@@ -50,6 +53,11 @@ class PlannerConfig:
     n_diffusion_steps: int = 256
     prediction: str = "x0"
     map_features: bool = False
+    goal_knots: str = field(default="last", metadata={"key": "unless_default"})
+
+    def __post_init__(self) -> None:
+        if self.goal_knots not in ("last", "any"):
+            raise ValueError(f"PlannerConfig.goal_knots must be 'last' or 'any', got {self.goal_knots!r}")
 
     @property
     def knots(self) -> int:
@@ -235,18 +243,25 @@ def for_maze(config: C, maze_name: str) -> C:
 
 def as_data(value: Any) -> Any:
     """A config (or a dict / list of them) as plain JSON data, each config tagged with its type;
-    formulas as their text; fields marked `metadata={"key": False}` (labels) left out."""
+    formulas as their text; fields marked `metadata={"key": False}` (labels) left out, and those
+    marked `metadata={"key": "unless_default"}` (options added later) left out at their
+    default, so adding one keeps every existing cache key."""
     if isinstance(value, Formula):
         return str(value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {"type": type(value).__name__,
                 **{f.name: as_data(getattr(value, f.name)) for f in dataclasses.fields(value)
-                   if f.metadata.get("key", True)}}
+                   if _in_key(f, getattr(value, f.name))}}
     if isinstance(value, dict):
         return {str(k): as_data(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [as_data(v) for v in value]
     return value
+
+
+def _in_key(f: dataclasses.Field, value: Any) -> bool:
+    marked = f.metadata.get("key", True)
+    return marked is True or (marked == "unless_default" and value != f.default)
 
 
 def config_hash(data: Any) -> str:

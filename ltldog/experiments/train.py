@@ -27,7 +27,7 @@ import torch
 from tqdm import tqdm
 
 from .. import __version__
-from ..data.windows import endpoint_conditions
+from ..data.windows import ACTION_DIM, endpoint_conditions
 from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
 from ..models.loading import load_weights
@@ -52,13 +52,20 @@ def lr_at(step: int, config: TrainConfig) -> float:
     return config.lr
 
 
-def window_batches(dataset, index: np.ndarray):
-    """`draw` for a trajectory model: random windows among `index` and their start/goal conditioning."""
+def window_batches(dataset, index: np.ndarray, goal_knots: str = "last"):
+    """`draw` for a trajectory model: random windows among `index` and their start/goal
+    conditioning; `goal_knots="any"` pins a random knot per batch (1 .. knots - 1) as the goal
+    instead of the last."""
     index = np.asarray(index)
 
     def draw(rng: np.random.Generator, size: int):
         x0 = torch.from_numpy(dataset.batch(index[rng.integers(len(index), size=size)]))
-        return x0, endpoint_conditions(x0)
+        cond = endpoint_conditions(x0)
+        if goal_knots == "any":
+            last = x0.shape[1] - 1
+            goal = int(rng.integers(1, last + 1))
+            cond = {0: cond[0], goal: x0[:, goal, ACTION_DIM:]}
+        return x0, cond
     return draw
 
 

@@ -107,9 +107,11 @@ class Planner:
         return {0: norm(starts).to(self.device), self.goal_index: norm(goal).to(self.device)}
 
     def positions(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, H, 6) normalised plans -> (B, goal_index + 1, 2) world xy up to the goal (all H
-        unless the goal is pinned earlier), differentiable (clipped as Diffuser)."""
-        return self.normalizer["position"].unnormalize(x[..., : self.goal_index + 1, self.normalizer.fields["position"]])
+        """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser);
+        with the goal pinned inside the plan, only the knots up to it."""
+        if self.goal_knot is not None:
+            x = x[..., : self.goal_knot + 1, :]
+        return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
 
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of

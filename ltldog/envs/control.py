@@ -90,10 +90,11 @@ class C1:
     def __init__(self, plan: np.ndarray) -> None:
         self.plan = np.asarray(plan, dtype=float)
         self.t = 0
+        self._hold = np.r_[self.plan[-1, :2], 0.0, 0.0]  # after the plan: its last position, at rest
 
     def action(self, state: np.ndarray) -> np.ndarray:
         t = self.t + 1
-        wp = self.plan[t] if t < len(self.plan) else np.r_[self.plan[-1, :2], 0.0, 0.0]
+        wp = self.plan[t] if t < len(self.plan) else self._hold
         self.t += 1
         return (wp[:2] - state[:2]) + (wp[2:4] - state[2:4])
 

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
+from functools import cached_property
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -81,11 +83,14 @@ class Maze:
     def cols(self) -> int:
         return self.map.shape[1]
 
-    @property
+    @cached_property
     def goal_xy(self) -> np.ndarray:
         """D4RL's target: the integer G cell in D4RL's qpos frame, i.e. 0.2 off the cell
-        centre towards +x and -y (D4RL compares qpos with integer cells throughout)."""
-        return self.d4rl_to_xy(self.goal_cell)
+        centre towards +x and -y (D4RL compares qpos with integer cells throughout). Read-only
+        and computed once (every simulator step reads it)."""
+        goal = self.d4rl_to_xy(self.goal_cell)
+        goal.setflags(write=False)
+        return goal
 
     def d4rl_cell_xy(self, i: float, j: float) -> np.ndarray:
         """World xy of D4RL's point for cell (i, j): qpos (i, j), 0.2 off the cell centre."""
@@ -204,7 +209,8 @@ class D4RLTask(gym.Wrapper):
 
     def step(self, action):
         obs, _, terminated, truncated, info = self.env.step(action)
-        dist = float(np.linalg.norm(obs["achieved_goal"] - self.maze.goal_xy))
+        goal, at = self.maze.goal_xy, obs["achieved_goal"]
+        dist = math.sqrt((at[0] - goal[0]) ** 2 + (at[1] - goal[1]) ** 2)
         reward = float(dist <= D4RL_SUCCESS_RADIUS)
         return self._obs(obs), reward, terminated, truncated, {**info, "success": reward > 0}
 

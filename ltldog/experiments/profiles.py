@@ -91,7 +91,7 @@ def _smoke() -> Profile:
         value=ValueConfig(windows=256),
         value_train=TrainConfig(steps={m: 10 for m in MAZES}, batch_size=8, ema_start=0, checkpoint_every=10,
                                 eval_every=10, eval_batches=1),
-        evaluation=EvalConfig(starts=8, formula_set=FormulaSetConfig(n=20), trials=2, avoid_groups=2, avoid_group_size=4,
+        evaluation=EvalConfig(starts=8, formula_set=FormulaSetConfig(n=10), trials=2, avoid_groups=2, avoid_group_size=4,
                               pusht_starts=2),
         policy=PolicyConfig(demos="expert", down_dims=(8, 16, 32), step_embed_dim=8, n_diffusion_steps=8),
         policy_train=TrainConfig(steps={"h16": 20, "h192": 20}, batch_size=8, ema_start=0, checkpoint_every=10,

@@ -119,8 +119,8 @@ def test_the_evaluation_set_is_the_authors_split_by_default():
     laptop = evaluation_formulas(get_profile("laptop"), umaze)
     assert laptop["train"] == theirs[:160] and laptop["test"] == theirs[160:]
     assert all(" & " in str(f) for f in laptop["test"])  # their held-out formulas are all two-level
-    smoke = evaluation_formulas(get_profile("smoke"), umaze)  # 20: the first 16 of theirs, then 4 held out
-    assert smoke["train"] == theirs[:16] and smoke["test"] == theirs[160:164]
+    smoke = evaluation_formulas(get_profile("smoke"), umaze)  # 10: the first 8 of theirs, then 2 held out
+    assert smoke["train"] == theirs[:8] and smoke["test"] == theirs[160:162]
     sampled = get_profile("laptop").override(evaluation={"formula_set": dataclasses.replace(
         get_profile("laptop").evaluation.formula_set, source="sampler")})
     drawn = evaluation_formulas(sampled, umaze)

@@ -68,7 +68,7 @@ pusht-demos: $(STAMP)
 # The committed augmented PushT set the laptop policies train on
 # (ltldog/data/assets/pusht_augmented.zarr.zip: the base set plus expert-continued symmetric
 # copies, states and actions only); resumable, deterministic. The authors' set has 6686.
-PUSHT_EPISODES ?= 1206
+PUSHT_EPISODES ?= 406
 pusht-augmented: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --workers $(WORKERS)
 

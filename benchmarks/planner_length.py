@@ -16,7 +16,6 @@ session) goes on from there instead of from step 0.
 from __future__ import annotations
 
 import argparse
-import ast
 import sys
 import time
 
@@ -27,17 +26,7 @@ from ltldog.experiments import maze_planning as mp
 from ltldog.experiments import shipped
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.planner import ensure_planner, planner_folder, planner_identity
-from ltldog.experiments.profiles import get_profile
-
-
-def fields(pairs: list[str]) -> dict:
-    out = {}
-    for pair in pairs:
-        key, _, value = pair.partition("=")
-        out[key] = ast.literal_eval(value)
-    if "bf16" in out:
-        out["bf16"] = bool(out["bf16"])
-    return out
+from ltldog.experiments.profiles import get_profile, parse_fields
 
 
 def main() -> None:
@@ -50,8 +39,8 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=100)
     ap.add_argument("--shelve", action="store_true", help="keep each length's EMA weights on benchmarks/state")
     args = ap.parse_args()
-    base = get_profile("laptop").override(planner=fields(args.planner), planner_train=fields(args.train))
-    print(f"{args.maze}: planner {fields(args.planner)}, training {fields(args.train)}, "
+    base = get_profile("laptop").override(planner=parse_fields(args.planner), planner_train=parse_fields(args.train))
+    print(f"{args.maze}: planner {parse_fields(args.planner)}, training {parse_fields(args.train)}, "
           f"{torch.get_num_threads()} torch threads\n")
     print("| steps | training minutes (cumulative) | windows seen | last-50 loss | held-out loss | "
           "reach goal % [95%] | cross a wall % [95%] |\n|---|---|---|---|---|---|---|")

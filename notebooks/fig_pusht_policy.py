@@ -14,7 +14,8 @@
 # The baseline both PushT tables share (paper Sec. V, Tables II and IV): Diffusion Policy's
 # low-dimensional policy (a 1-D conditional U-Net over the action sequence, FiLM-conditioned
 # on the last two observations: 9 block keypoints and the agent position) trained on the
-# project's expert demonstrations. H16 plans 16 actions and executes 8 before replanning
+# project's expert demonstrations (at `laptop`: H16 on the 206 base episodes, H192 on the
+# augmented set of 406; docs/pusht-policy.md has the sizing study). H16 plans 16 actions and executes 8 before replanning
 # (receding horizon, the avoidance table's task); H192 executes one open-loop plan of 191
 # actions (the temporal table's task). Both start from the authors' test starts (seeds
 # 100000 on, the LTL env's initial-state draw); the score is the authors': the episode's
@@ -34,9 +35,10 @@ check_parameters(globals())  # a mistyped papermill parameter or an unknown prof
 # %%
 import numpy as np
 import pandas as pd
+import torch
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_policy import TASKS, ensure_policy, run_episodes
+from ltldog.experiments.pusht_policy import TASKS, ensure_policy, policy_folder, run_episodes
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 from ltldog.plots import pusht_strip
@@ -48,8 +50,11 @@ for name in TASKS:
     policy = ensure_policy(P, name, seed, device=device, progress=False)
     runs[name] = run_episodes(policy, starts, seed=seed)
     params = sum(p.numel() for p in policy.diffusion.parameters())
-    print(f"{name}: {params:,} parameters; score {runs[name]['score'].mean():.3f} +- {runs[name]['score'].std():.3f}, "
-          f"success {100 * runs[name]['success'].mean():.0f}%, sampling {runs[name]['seconds_sampling'][0]:.2f} s per episode")
+    trained = torch.load(policy_folder(P, name, seed)[0] / "model.pt", weights_only=True)
+    print(f"{name}: {params:,} parameters, {len(trained['losses']):,} training steps "
+          f"({trained['steps_per_second']:.2f} steps/s in its last run); score {runs[name]['score'].mean():.3f} +- "
+          f"{runs[name]['score'].std():.3f}, success {100 * runs[name]['success'].mean():.0f}%, "
+          f"sampling {runs[name]['seconds_sampling'][0]:.2f} s per episode")
 
 # %% [markdown]
 # ## Scores on the test starts
@@ -59,7 +64,8 @@ rows = [{"env": "pusht", "method": "diffusion_policy", "formulas": "-", "metric"
          "mean": float(np.mean(values)), "std": float(np.std(values)), "n_groups": len(starts), "seed": seed,
          "task": name}
         for name, run in runs.items()
-        for metric, values in (("score", run["score"]), ("success", 100.0 * run["success"]))]
+        for metric, values in (("score", run["score"]), ("success", 100.0 * run["success"]),
+                               ("sampling_seconds", run["seconds_sampling"]))]
 table = pd.DataFrame(rows)
 RESULTS.mkdir(exist_ok=True)
 table.to_csv(RESULTS / f"fig_pusht_policy_{profile}.csv", index=False)

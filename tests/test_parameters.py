@@ -24,3 +24,13 @@ def test_known_names_pass_and_a_bad_profile_is_refused():
     check_parameters({"profile": "smoke"})  # run by hand: no injected cell, nothing to check
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         check_parameters({"In": history, "profile": "huge"})
+
+
+def test_command_line_field_overrides_parse_as_literals_and_refuse_a_bare_name():
+    from ltldog.experiments.profiles import get_profile, parse_fields
+
+    fields = parse_fields(["down_dims=(32, 64, 128)", "demos='expert'", "bf16=0"])
+    assert fields == {"down_dims": (32, 64, 128), "demos": "expert", "bf16": False}
+    assert get_profile("laptop").override(policy={"down_dims": fields["down_dims"]}).policy.down_dims == (32, 64, 128)
+    with pytest.raises(ValueError, match="FIELD=VALUE"):
+        parse_fields(["batch_size"])

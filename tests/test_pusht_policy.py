@@ -93,3 +93,20 @@ def test_ensure_policy_trains_once_then_loads(tmp_path, monkeypatch):
         torch.testing.assert_close(a, b)
     with pytest.raises(ValueError, match="unknown PushT task"):
         pusht_policy.policy_folder(smoke, "h32")
+
+
+def test_a_longer_policy_goes_on_from_a_shorter_ones_checkpoint(tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_policy
+    from ltldog.experiments.profiles import get_profile
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    longer = smoke.override(policy_train={"steps": {"h16": 30, "h192": 20}})
+    pusht_policy.ensure_policy(smoke, "h16", progress=False)
+    extended, real_train = [], pusht_policy.train
+    monkeypatch.setattr(pusht_policy, "train", lambda *a, **k: extended.append(k["extend"]) or real_train(*a, **k))
+    pusht_policy.ensure_policy(longer, "h16", progress=False)
+    assert extended == [pusht_policy.policy_folder(smoke, "h16")[0] / "train.pt"]
+    short = torch.load(pusht_policy.policy_folder(smoke, "h16")[0] / "model.pt", weights_only=True)
+    long = torch.load(pusht_policy.policy_folder(longer, "h16")[0] / "model.pt", weights_only=True)
+    assert len(long["losses"]) == 30 and long["losses"][:20] == short["losses"]

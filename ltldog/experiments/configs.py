@@ -113,9 +113,9 @@ class PolicyConfig:
     schedule, clipping) and how many of them sampling visits; per task ("h16", "h192") where
     a dict. The authors': down_dims (256, 512, 1024), 256-d embedding, 100 steps for H16 and
     256 for H192, all of them sampled (reference/official-code.md §7). `demos`: the
-    demonstration set trained on (`ltldog.data.pusht.DEMO_SETS` name or a path); the authors
-    train on their augmented set."""
-    demos: str = "augmented"
+    demonstration set trained on (`ltldog.data.pusht.DEMO_SETS` name or a path, per task where
+    a dict); the authors train on their augmented set."""
+    demos: str | dict[str, str] = "augmented"
     down_dims: tuple[int, ...] = (256, 512, 1024)
     kernel: int = 5
     n_groups: int = 8

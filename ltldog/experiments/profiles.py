@@ -9,6 +9,7 @@ never by hard-coding sizes. Each artifact's key hashes the sections it is built 
 """
 from __future__ import annotations
 
+import ast
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -76,6 +77,20 @@ class Profile:
         return as_data(self)
 
 
+def parse_fields(pairs: list[str]) -> dict:
+    """Command-line field overrides ["F=V", ...] as {F: V} (V a Python literal; bf16 as a bool)
+    for `Profile.override`, e.g. `parse_fields(["batch_size=64", "down_dims=(32, 64, 128)"])`."""
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise ValueError(f"field override {pair!r} is not of the form FIELD=VALUE")
+        out[key] = ast.literal_eval(value)
+    if "bf16" in out:
+        out["bf16"] = bool(out["bf16"])
+    return out
+
+
 def _sections() -> list[str]:
     return [f.name for f in dataclasses.fields(Profile) if f.name != "name"]
 
@@ -115,10 +130,13 @@ def _laptop() -> Profile:
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),
         evaluation=EvalConfig(trials=2, avoid_groups=2),  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
-        # PushT policy: provisional sizes (a quarter of the authors' widths); its sizing study is pending.
-        policy=PolicyConfig(down_dims=(64, 128, 256), step_embed_dim=64),
-        policy_train=TrainConfig(steps={"h16": 20000, "h192": 20000}, batch_size=256, lr=1e-4, warmup=500,
-                                 ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=1000))
+        # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the base set
+        # (it scores higher than the augmented set at this length), H192 on the shipped
+        # augmented set; the sizing study is in docs/pusht-policy.md (benchmarks/pusht_sizing.py).
+        policy=PolicyConfig(demos={"h16": "expert", "h192": "augmented"}, down_dims=(32, 64, 128), step_embed_dim=64),
+        policy_train=TrainConfig(steps={"h16": 18000, "h192": 10000}, batch_size={"h16": 256, "h192": 64}, lr=3e-4,
+                                 warmup=500, ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=2000,
+                                 eval_every=2000))
 
 
 PROFILES = {"smoke": _smoke(), "laptop": _laptop(), "paper": Profile("paper")}

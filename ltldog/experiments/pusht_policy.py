@@ -1,7 +1,8 @@
 """Diffusion Policy on PushT: the cached policy, its seam and the batched closed / open-loop runner.
 
 `ensure_policy(profile, "h16")` trains (resumably, through the artifact cache, with the one
-training loop) or loads the profile's policy for a task.
+training loop; a longer run of the same config goes on from a shorter one's checkpoint) or
+loads the profile's policy for a task.
 
 `DiffusionPolicy.act(history)` samples action sequences (B, horizon, 2) in pixels for a batch
 of observation histories (B, n_obs_steps, 20) through the one reverse loop (guides plug in as
@@ -38,7 +39,7 @@ from . import seeds
 from .artifacts import build_lock, load_checkpoint
 from .configs import PolicyConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
-from .train import seeded, train
+from .train import seeded, shorter_run, train
 
 
 @dataclass(frozen=True)
@@ -109,10 +110,10 @@ def policy_batches(windows: PolicyWindows, index: np.ndarray):
 def policy_folder(profile: Profile, task_name: str, seed: int = 0, demos: str | None = None):
     """(cache folder, identity) of the profile's Diffusion Policy for task "h16" or "h192"
     trained on the demonstrations `demos` (a set's name or a path; default: the profile's
-    `policy.demos`)."""
+    `policy.demos`, per task where a dict)."""
     if task_name not in TASKS:
         raise ValueError(f"unknown PushT task {task_name!r}; known: {sorted(TASKS)}")
-    path = demo_path(demos or profile.policy.demos)
+    path = demo_path(demos or for_maze(profile.policy, task_name).demos)
     identity = artifact_identity("diffusion-policy", task=TASKS[task_name], demos=digest(path)["sha256"],
                                  policy=for_maze(profile.policy, task_name),
                                  train=for_maze(profile.policy_train, task_name), seed=seed)
@@ -127,13 +128,14 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
     final = folder / "model.pt"
     with build_lock(folder):
         if not usable(final):
-            windows = PolicyWindows(load_demos(demos or profile.policy.demos), task.horizon, task.n_obs_steps, task.n_action_steps)
+            windows = PolicyWindows(load_demos(demos or config.demos), task.horizon, task.n_obs_steps, task.n_action_steps)
             train_index, held_out = windows.split()
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
-            state = train(diffusion, policy_batches(windows, train_index), policy_loss,
-                          for_maze(profile.policy_train, task_name), folder / "train.pt",
-                          seed=seeds.stream(seed, "train", "policy", task_name), meta={"model": identity},
-                          held_out=policy_batches(windows, held_out), progress=progress)
+            tc, meta = for_maze(profile.policy_train, task_name), {"model": identity}
+            train_seed = seeds.stream(seed, "train", "policy", task_name)
+            state = train(diffusion, policy_batches(windows, train_index), policy_loss, tc, folder / "train.pt",
+                          seed=train_seed, meta=meta, held_out=policy_batches(windows, held_out), progress=progress,
+                          extend=shorter_run(folder.parent.glob(f"dp-{task_name}-*"), tc, train_seed, meta))
             with verified_file(final) as tmp:
                 torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
                             "held_out_losses": state["held_out_losses"], "normalizer": windows.normalizer.state_dict(),

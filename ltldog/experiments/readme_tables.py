@@ -82,7 +82,23 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
                        _avoid_rows(read("table9"), paper_table("IX"), avoid,
                                    [("rollout_sat_dtl", "rollout_sat", "C1"), ("rollout_sat_dtl", "rollout_sat", "C2"),
                                     ("reward", "reward", "C1"), ("reward", "reward", "C2")]))
+    policy = Path(results) / f"fig_pusht_policy_{profile}.csv"
+    if policy.exists():
+        lines += ["", "**Diffusion Policy on PushT** (no formula; the 50 test starts; "
+                  f"`results/fig_pusht_policy_{profile}.csv`), beside the paper's Diffusion Policy rows", ""]
+        lines += _markdown(["task", "score", "success %"], _policy_rows(pd.read_csv(policy), paper_table("II"),
+                                                                         paper_table("IV")))
     return "\n".join(lines + ["", END])
+
+
+def _policy_rows(ours: pd.DataFrame, avoidance: pd.DataFrame, temporal: pd.DataFrame) -> list[list[str]]:
+    """H16 beside Table II's unguided score, H192 beside Table IV's (training formulas)."""
+    paper = {"h16": _value(avoidance, method="diffusion_policy", metric="score"),
+             "h192": _value(temporal, method="diffusion_policy", formulas="train", metric="score")}
+    score = lambda task, metric: _value(ours, task=task, metric=metric)  # noqa: E731
+    return [[f"{task.upper()} ({'closed loop, Table II' if task == 'h16' else 'open loop, Table IV'})",
+             f"{score(task, 'score'):.3f} ({paper[task]:.3f})", f"{score(task, 'success'):.0f}"]
+            for task in ("h16", "h192")]
 
 
 def block_of(text: str) -> str:

@@ -24,21 +24,18 @@ import torch
 
 from ltldog.experiments.configs import for_maze
 from ltldog.experiments.profiles import get_profile, parse_fields
-from ltldog.experiments.pusht_policy import TASKS, build_policy_diffusion, ensure_policy, policy_folder, run_episodes
+from ltldog.experiments.pusht_policy import TASKS, DiffusionPolicy, build_policy_diffusion, ensure_policy, run_episodes
 
 
-def row(task: str, profile, steps: int, spent: float, starts: list[int], sampling: int | None) -> str:
-    policy = ensure_policy(profile, task, progress=False)
-    if sampling is not None:
-        policy.sampling_steps = sampling
-    state = torch.load(policy_folder(profile, task)[0] / "model.pt", weights_only=True)
+def row(policy: DiffusionPolicy, steps: int, batch_size: int, spent: float, starts: list[int]) -> str:
+    """One markdown row: `policy` (trained `steps` at `batch_size`) run from `starts`."""
     tic = time.perf_counter()
     run = run_episodes(policy, starts)
     wall = time.perf_counter() - tic
-    held = state["held_out_losses"][-1][1] if state["held_out_losses"] else float("nan")
-    visited = sampling or policy.diffusion.n_diffusion_steps
-    return (f"| {steps} | {spent / 60:.1f} | {steps * for_maze(profile.policy_train, task).batch_size:,} | "
-            f"{np.mean(state['losses'][-50:]):.4f} | {held:.4f} | {visited} | "
+    held = policy.training["held_out_losses"]
+    visited = policy.sampling_steps or policy.diffusion.n_diffusion_steps
+    return (f"| {steps} | {spent / 60:.1f} | {steps * batch_size:,} | "
+            f"{np.mean(policy.training['losses'][-50:]):.4f} | {held[-1][1] if held else float('nan'):.4f} | {visited} | "
             f"{run['score'].mean():.3f} +- {run['score'].std():.3f} | {100 * run['success'].mean():.0f} | "
             f"{run['seconds_sampling'][0]:.2f} | {wall:.0f} |")
 
@@ -54,10 +51,12 @@ def main() -> None:
     ap.add_argument("--sampling", type=int, nargs="*", default=[], help="reverse steps tried on the last length")
     ap.add_argument("--first", type=int, default=0, help="print rows from this length on (shorter ones: cached)")
     args = ap.parse_args()
-    base = get_profile("laptop").override(policy=parse_fields(args.policy), policy_train=parse_fields(args.train))
+    policy_fields, train_fields = parse_fields(args.policy), parse_fields(args.train)
+    base = get_profile("laptop").override(policy=policy_fields, policy_train=train_fields)
     net = build_policy_diffusion(for_maze(base.policy, args.task), TASKS[args.task])
     params = sum(p.numel() for p in net.parameters())
-    print(f"{args.task}: policy {parse_fields(args.policy)}, training {parse_fields(args.train)}, {params:,} parameters, "
+    batch_size = for_maze(base.policy_train, args.task).batch_size
+    print(f"{args.task}: policy {policy_fields}, training {train_fields}, {params:,} parameters, "
           f"{torch.get_num_threads()} torch threads\n")
     print("| steps | training minutes (cumulative) | windows seen | last-50 loss | held-out loss | reverse steps | "
           "score (mean +- std) | success % | sampling s / episode | evaluation s |\n"
@@ -69,13 +68,13 @@ def main() -> None:
     spent, steps = 0.0, 0
     while spent < 60 * args.minutes:
         steps += args.every
-        ensure_policy(at(steps), args.task, progress=False)
-        saved = torch.load(policy_folder(at(steps), args.task)[0] / "model.pt", weights_only=True)
-        spent += args.every / saved["steps_per_second"]  # this length's own training time (also on a resume)
+        policy = ensure_policy(at(steps), args.task, progress=False)
+        spent += args.every / policy.training["steps_per_second"]  # this length's own training time (also on a resume)
         if steps >= args.first:
-            print(row(args.task, at(steps), steps, spent, starts, None), flush=True)
+            print(row(policy, steps, batch_size, spent, starts), flush=True)
     for sampling in args.sampling:
-        print(row(args.task, at(steps), steps, spent, starts, sampling), flush=True)
+        policy.sampling_steps = sampling
+        print(row(policy, steps, batch_size, spent, starts), flush=True)
 
 
 if __name__ == "__main__":

@@ -35,10 +35,9 @@ check_parameters(globals())  # a mistyped papermill parameter or an unknown prof
 # %%
 import numpy as np
 import pandas as pd
-import torch
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_policy import TASKS, ensure_policy, policy_folder, run_episodes
+from ltldog.experiments.pusht_policy import TASKS, ensure_policy, run_episodes
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 from ltldog.plots import pusht_strip
@@ -50,9 +49,8 @@ for name in TASKS:
     policy = ensure_policy(P, name, seed, device=device, progress=False)
     runs[name] = run_episodes(policy, starts, seed=seed)
     params = sum(p.numel() for p in policy.diffusion.parameters())
-    trained = torch.load(policy_folder(P, name, seed)[0] / "model.pt", weights_only=True)
-    print(f"{name}: {params:,} parameters, {len(trained['losses']):,} training steps "
-          f"({trained['steps_per_second']:.2f} steps/s in its last run); score {runs[name]['score'].mean():.3f} +- "
+    print(f"{name}: {params:,} parameters, {len(policy.training['losses']):,} training steps "
+          f"({policy.training['steps_per_second']:.2f} steps/s in its last run); score {runs[name]['score'].mean():.3f} +- "
           f"{runs[name]['score'].std():.3f}, success {100 * runs[name]['success'].mean():.0f}%, "
           f"sampling {runs[name]['seconds_sampling'][0]:.2f} s per episode")
 

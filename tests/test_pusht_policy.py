@@ -87,6 +87,7 @@ def test_ensure_policy_trains_once_then_loads(tmp_path, monkeypatch):
     folder, identity = pusht_policy.policy_folder(smoke, "h16")
     saved = torch.load(folder / "model.pt", weights_only=True)
     assert saved["config"] == identity and len(saved["losses"]) == 20 and saved["held_out_losses"]
+    assert policy.training["losses"] == saved["losses"] and policy.training["held_out_losses"] == saved["held_out_losses"]
     monkeypatch.setattr(pusht_policy, "train", lambda *a, **k: pytest.fail("trained twice"))
     again = pusht_policy.ensure_policy(smoke, "h16", progress=False)
     for a, b in zip(policy.diffusion.parameters(), again.diffusion.parameters()):

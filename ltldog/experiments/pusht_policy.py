@@ -16,7 +16,7 @@ the authors': the episode's highest reward, reward = clip(coverage / 0.95, 0, 1)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
@@ -64,11 +64,14 @@ H192 = PushTTask(192, 2, 191, False, 191)  # the temporal table's (Table IV): on
 
 @dataclass
 class DiffusionPolicy:
+    """A trained policy for `task`; `training` is its training record as stored with it
+    ({"losses", "held_out_losses", "steps_per_second"}; empty for a policy built by hand)."""
     diffusion: GaussianDiffusion
     normalizer: Normalizer
     task: PushTTask
     sampling_steps: int | None = None
     device: str | torch.device = "cpu"
+    training: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.diffusion = self.diffusion.to(self.device).eval()
@@ -144,7 +147,8 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
     diffusion = build_policy_diffusion(config, task)
     load_weights(diffusion, saved["ema"])
     return DiffusionPolicy(diffusion, Normalizer.from_state_dict(saved["normalizer"]), task,
-                           sampling_steps=config.sampling_steps, device=device)
+                           sampling_steps=config.sampling_steps, device=device,
+                           training={k: saved[k] for k in ("losses", "held_out_losses", "steps_per_second")})
 
 
 def start_snapshots(seeds: Sequence[int]) -> np.ndarray:

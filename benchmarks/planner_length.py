@@ -11,7 +11,9 @@ goes on from the shorter one's checkpoint (`train.shorter_run`), so the study re
 interrupted run stopped and costs one training of the longest length. Prints one markdown row
 per length until `--minutes` of training have been spent. `--shelve` keeps the latest length's
 EMA weights on `benchmarks/state/` (`ltldog.experiments.shipped`): a fresh clone (a later
-session) goes on from there instead of from step 0.
+session) goes on from there instead of from step 0. With `cooldown=N` among the training
+fields the study trains one length: the constant-rate run it finds (shelved, or step 0) and N
+more steps at a rate falling linearly to zero.
 """
 from __future__ import annotations
 
@@ -54,8 +56,9 @@ def main() -> None:
         entry = shipped.manifest(shipped.TRAINING_STATE)[kept.name]
         steps, spent = entry["steps"], 60 * entry["checks"]["training_minutes"]
         print(f"going on from {kept} ({steps} steps, {spent / 60:.1f} min)\n")
+    cooldown = parse_fields(args.train).get("cooldown", 0)
     while spent < 60 * args.minutes:
-        steps += args.every
+        steps += cooldown or args.every
         profile = at(steps)
         tic = time.perf_counter()
         planner = ensure_planner(profile, args.maze, progress=False)
@@ -71,6 +74,8 @@ def main() -> None:
         print(f"| {steps} | {spent / 60:.1f} | {steps * profile.planner_train.batch_size:,} | "
               f"{np.mean(state['losses'][-50:]):.4f} | {held:.4f} | {check['reach']:.0f} [{r[0]:.0f}, {r[1]:.0f}] | "
               f"{check['cross']:.0f} [{c[0]:.0f}, {c[1]:.0f}] |", flush=True)
+        if cooldown:
+            break
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import argparse
 import dataclasses
 import time
 
-from planner_length import fields
+from ltldog.experiments.profiles import parse_fields as fields
 
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.planner import ensure_planner

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import torch
 
-from planner_length import fields
+from ltldog.experiments.profiles import parse_fields as fields
 
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.ltl_table import evaluation_formulas

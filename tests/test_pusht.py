@@ -194,6 +194,10 @@ def test_augment_demos_adds_expert_continued_copies(tmp_path):
     assert pusht.vertex_error(last[2:5]) < 10.0  # the copy was carried back to the true goal
     assert len(list((tmp_path / "cache").glob("*.npz"))) >= 1  # cached for resuming
     assert "keypoint" in loaded and "n_contacts" not in loaded  # compact: recomputed keypoints
+    trimmed = demos.episodes(demos.load_demos(augment_demos(source, 2, tmp_path / "trim.zarr.zip", seed=1, workers=1,
+                                                           cache=tmp_path / "cache", trim=True)))[1]
+    whole = demos.episodes(loaded)[1]
+    np.testing.assert_array_equal(trimmed["state"], whole["state"][len(base["states"]) - 1:])  # the expert's part only
 
 
 def test_lowdim_obs_is_keypoints_then_agent():

@@ -123,3 +123,19 @@ def test_a_planner_with_map_features_trains_and_loads_with_them(tmp_path, monkey
     assert isinstance(again.diffusion.model, MapFeatures)
     starts = np.array([[-1.0, -1.0, 0.0, 0.0], [1.0, -1.0, 0.0, 0.0]])
     np.testing.assert_array_equal(planner.plan(starts, seed=0), again.plan(starts, seed=0))
+
+
+def test_a_cooldown_falls_to_zero_and_starts_with_the_constant_rate_run():
+    from ltldog.experiments.train import lr_at, run_meta, starts
+
+    cool = TrainConfig(steps=100, batch_size=8, lr=1e-3, warmup=10, cooldown=40)
+    rates = [lr_at(s, cool) for s in range(100)]
+    assert rates[0] == pytest.approx(1e-4) and rates[30:61] == [1e-3] * 31
+    assert rates[60] == pytest.approx(1e-3) and rates[80] == pytest.approx(5e-4) and rates[99] == pytest.approx(2.5e-5)
+    assert all(a >= b for a, b in zip(rates[60:], rates[61:]))
+    constant = run_meta(TrainConfig(steps=60, batch_size=8, lr=1e-3, warmup=10), 0)
+    assert starts(constant, 60, run_meta(cool, 0), 100)       # stops where the rate begins to fall
+    assert not starts(constant, 61, run_meta(cool, 0), 100)   # a step into the cool-down: not a start
+    shorter_cool = run_meta(TrainConfig(steps=80, batch_size=8, lr=1e-3, warmup=10, cooldown=40), 0)
+    assert not starts(shorter_cool, 80, run_meta(cool, 0), 100)  # its rate fell earlier
+    assert starts(constant, 40, run_meta(TrainConfig(steps=60, batch_size=8, lr=1e-3, warmup=10), 0), 60)

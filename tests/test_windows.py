@@ -94,3 +94,19 @@ def test_an_option_at_its_default_leaves_the_cache_key_alone():
     assert config_hash(PlannerConfig(goal_knots="any")) != config_hash(PlannerConfig())
     with pytest.raises(ValueError, match="goal_knots"):
         PlannerConfig(goal_knots="middle")
+
+
+def test_lengths_cut_each_batch_to_a_random_multiple_with_the_goal_last(data):
+    from ltldog.experiments.train import window_batches
+
+    maze, stream = data
+    dataset = WindowDataset(stream, maze, knots=16, stride=4)
+    seen = set()
+    for k in range(30):
+        x0, cond = window_batches(dataset, dataset.split()[0], "lengths", 4)(np.random.default_rng(k), 5)
+        assert sorted(cond) == [0, x0.shape[1] - 1]
+        np.testing.assert_array_equal(cond[x0.shape[1] - 1].numpy(), x0[:, -1, 2:].numpy())
+        seen.add(x0.shape[1])
+    assert seen == {8, 12, 16}
+    with pytest.raises(ValueError, match="two multiples"):
+        window_batches(dataset, dataset.split()[0], "lengths", 16)

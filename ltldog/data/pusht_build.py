@@ -84,10 +84,12 @@ def generate_demos(n_episodes: int, path: str | os.PathLike, *, first_seed: int 
 
 def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str | os.PathLike, *,
                   seed: int = 0, workers: int = 2, cache: str | os.PathLike | None = None,
-                  compact: bool = True) -> Path:
+                  compact: bool = True, trim: bool = False) -> Path:
     """The source set plus expert-continued symmetric copies, `n_episodes` in all (successful
     ones only; the source comes first), written as a replay buffer at `path` (`compact`:
-    states and actions only). Each copy is cached, so an interrupted run resumes."""
+    states and actions only). Each copy is cached, so an interrupted run resumes. `trim`: each
+    copy keeps only its expert-continued part (from the mapped episode's last state on), an
+    expert episode from a new start, not the push towards a mapped goal."""
     base = episodes(load_demos(source))
     folder = Path(cache) if cache is not None else artifacts() / "pusht" / "augmented"
     folder.mkdir(parents=True, exist_ok=True)
@@ -101,8 +103,10 @@ def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str |
         tasks.append((i, k, mirror, int(rng.integers(2**31))))
     done = _run(_augment_one, [(str(folder), base[i], i, k, m, s) for i, k, m, s in tasks], workers,
                 "augmenting", stop=lambda d: sum(e["success"] for e in d) >= need)
-    return write_demos([as_episode(e, i) for i, e in enumerate(base)]
-                       + [e for e in done if e["success"]][:need], path, compact=compact)
+    copies = [(e, len(base[i]["state"]) - 1) for e, (i, *_) in zip(done, tasks) if e["success"]][:need]
+    if trim:
+        copies = [({k: e[k][start:] for k in ("states", "actions", "n_contacts")}, start) for e, start in copies]
+    return write_demos([as_episode(e, i) for i, e in enumerate(base)] + [e for e, _ in copies], path, compact=compact)
 
 
 def _augment_one(args) -> dict:
@@ -126,13 +130,14 @@ def main(argv: list[str] | None = None) -> None:
     aug.add_argument("--source", default=None)
     aug.add_argument("--seed", type=int, default=0)
     aug.add_argument("--out", default=str(AUGMENTED_DEMOS))
+    aug.add_argument("--trim", action="store_true", help="keep only each copy's expert-continued part")
     for p in (base, aug):
         p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args(argv)
     if args.what == "demos":
         out = generate_demos(args.n, args.out, first_seed=args.first_seed, workers=args.workers)
     else:
-        out = augment_demos(args.source, args.n, args.out, seed=args.seed, workers=args.workers)
+        out = augment_demos(args.source, args.n, args.out, seed=args.seed, workers=args.workers, trim=args.trim)
     print(f"wrote {out} ({len(load_demos(out)['episode_ends'])} episodes)")
 
 

@@ -45,7 +45,8 @@ class PlannerConfig:
     (`ltldog.models.map_features`). `goal_knots` (this project's option): which knot of a
     training window is pinned as its goal, "last" (Diffuser) or "any" (a random knot per batch,
     the knots after it free), so that a goal pinned inside a plan is honoured (the "pinned"
-    closed-loop horizon, `ReplanConfig`)."""
+    closed-loop horizon, `ReplanConfig`), or "lengths" (each batch's windows cut to a random
+    length, the goal at the last knot: the "remaining" horizon's shorter plans)."""
     horizon_steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(256, 384, 512))
     stride: int = 1
     dim: int = 32
@@ -56,8 +57,8 @@ class PlannerConfig:
     goal_knots: str = field(default="last", metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
-        if self.goal_knots not in ("last", "any"):
-            raise ValueError(f"PlannerConfig.goal_knots must be 'last' or 'any', got {self.goal_knots!r}")
+        if self.goal_knots not in ("last", "any", "lengths"):
+            raise ValueError(f"PlannerConfig.goal_knots must be 'last', 'any' or 'lengths', got {self.goal_knots!r}")
 
     @property
     def knots(self) -> int:
@@ -70,8 +71,9 @@ class PlannerConfig:
 @dataclass(frozen=True)
 class TrainConfig:
     """One training run of `ltldog.experiments.train.train`: Adam at a constant rate after a
-    linear warm-up, gradient accumulation, an EMA copy, checkpoints, bf16 autocast, and a
-    held-out loss every `eval_every` steps over `eval_batches` batches."""
+    linear warm-up (falling linearly to zero over the last `cooldown` steps, if set), gradient
+    accumulation, an EMA copy, checkpoints, bf16 autocast, and a held-out loss every
+    `eval_every` steps over `eval_batches` batches."""
     steps: int | dict[str, int]
     batch_size: int
     lr: float = 2e-4
@@ -84,6 +86,7 @@ class TrainConfig:
     bf16: bool = False
     eval_every: int = 1000
     eval_batches: int = 4
+    cooldown: int = field(default=0, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)

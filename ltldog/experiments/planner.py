@@ -227,9 +227,10 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     if warm is not None:
         kept = torch.load(warm, weights_only=True)
         warm_from = ({k: v.float() for k, v in kept["ema"].items()}, kept["config"]["train"]["steps"])
-    state = train(diffusion, window_batches(dataset, train_index, config.goal_knots), diffusion_loss, tc,
+    multiple = 2 ** (len(config.dim_mults) - 1)  # the temporal U-Net's downsampling
+    state = train(diffusion, window_batches(dataset, train_index, config.goal_knots, multiple), diffusion_loss, tc,
                   folder / "train.pt", seed=train_seed, meta=meta,
-                  held_out=window_batches(dataset, held_out, config.goal_knots), progress=progress,
+                  held_out=window_batches(dataset, held_out, config.goal_knots, multiple), progress=progress,
                   extend=extend, warm_from=warm_from)
     with verified_file(folder / "model.pt") as tmp:
         torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],

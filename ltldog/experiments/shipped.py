@@ -28,7 +28,7 @@ import torch
 from ..integrity import digest, verified_file
 from ..paths import REPO
 from .configs import config_hash
-from .train import without_steps
+from .train import starts, without_steps
 
 WEIGHTS = REPO / "ltldog" / "weights"
 TRAINING_STATE = REPO / "benchmarks" / "state"
@@ -122,15 +122,14 @@ def length_free(identity: dict) -> str:
 
 def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:
     """The shelved file on `shelf` (default: the trainings under way) of the longest training
-    of at most `identity`'s steps that is otherwise `identity`, or None: a run longer than one
-    session goes on from it."""
+    that starts the run `identity` describes (`train.starts`: otherwise equal, no longer, and
+    before its cool-down), or None: a run longer than one session goes on from it."""
     shelf = shelf or TRAINING_STATE
-    best, best_steps, base = None, -1, length_free(identity)
-    steps = identity["train"]["steps"]
+    best, best_steps, steps = None, -1, identity["train"]["steps"]
     for name, entry in manifest(shelf).items():
-        if length_free(entry["identity"]) != base:
+        if not starts(entry["identity"], entry["steps"], identity, steps):
             continue
-        if best_steps < entry["steps"] <= steps and shelved(name[:-3], shelf) is not None:
+        if best_steps < entry["steps"] and shelved(name[:-3], shelf) is not None:
             best, best_steps = Path(shelf) / name, entry["steps"]
     return best
 

@@ -46,20 +46,30 @@ def seeded(seed: int, build: Callable[[], T]) -> T:
 
 
 def lr_at(step: int, config: TrainConfig) -> float:
-    """Constant learning rate after a linear warm-up (the authors use no warm-up)."""
+    """Constant learning rate after a linear warm-up (the authors use no warm-up), falling
+    linearly to zero over the last `config.cooldown` steps when that is set."""
     if config.warmup and step < config.warmup:
         return config.lr * (step + 1) / config.warmup
+    if config.cooldown and step >= config.steps - config.cooldown:
+        return config.lr * (config.steps - step) / config.cooldown
     return config.lr
 
 
-def window_batches(dataset, index: np.ndarray, goal_knots: str = "last"):
+def window_batches(dataset, index: np.ndarray, goal_knots: str = "last", multiple: int = 1):
     """`draw` for a trajectory model: random windows among `index` and their start/goal
     conditioning; `goal_knots="any"` pins a random knot per batch (1 .. knots - 1) as the goal
-    instead of the last."""
+    instead of the last; `goal_knots="lengths"` cuts each batch's windows to a random length (a
+    multiple of `multiple`, the U-Net's downsampling, from two multiples to the whole window)
+    with the goal at its last knot, so plans shorter than the window are in distribution."""
     index = np.asarray(index)
+    lengths = np.arange(2 * multiple, dataset.knots + 1, multiple) if goal_knots == "lengths" else None
+    if lengths is not None and not len(lengths):
+        raise ValueError(f"goal_knots='lengths': windows of {dataset.knots} knots are shorter than two multiples of {multiple}")
 
     def draw(rng: np.random.Generator, size: int):
         x0 = torch.from_numpy(dataset.batch(index[rng.integers(len(index), size=size)]))
+        if lengths is not None:
+            x0 = x0[:, : int(rng.choice(lengths))]
         cond = endpoint_conditions(x0)
         if goal_knots == "any":
             last = x0.shape[1] - 1
@@ -74,17 +84,31 @@ def diffusion_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tens
     return diffusion.loss(x0, cond, generator=generator)
 
 
-def without_steps(meta: dict) -> dict:
+def without_steps(meta: dict, *, constant: bool = False) -> dict:
     """`meta` as JSON with the `steps` of every training config (a dict with steps, batch_size
-    and lr) removed: two runs equal under it differ only in length."""
+    and lr) removed: two runs equal under it differ only in length. `constant=True` also
+    removes the cool-down: the run's constant-rate part."""
     def strip(d):
         if isinstance(d, dict):
             if {"steps", "batch_size", "lr"} <= set(d):
                 d.pop("steps")
+                if constant:
+                    d.pop("cooldown", None)
             for v in d.values():
                 strip(v)
         return d
     return strip(json.loads(json.dumps(as_data(meta))))
+
+
+def starts(stored: dict, stored_step: int, meta: dict, steps: int) -> bool:
+    """Whether a run stored with `stored` (run meta or identity) at `stored_step` is the start
+    of the run `meta` of `steps` steps: the same config but for length, and no longer. A run
+    that ends in a cool-down starts with the constant-rate run, up to where its rate falls."""
+    cooldown = as_data(meta)["train"].get("cooldown", 0)
+    if not cooldown:
+        return without_steps(stored) == without_steps(meta) and stored_step <= steps
+    return ("cooldown" not in as_data(stored)["train"] and stored_step <= steps - cooldown
+            and without_steps(stored) == without_steps(meta, constant=True))
 
 
 def run_meta(config: TrainConfig, seed: int, meta: dict | None = None) -> dict:
@@ -96,8 +120,9 @@ def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: d
     """The `train.pt` among `folders` of the longest run of at most `config.steps` steps that
     is otherwise the run (`config`, `seed`, `meta`) describes, or None.
 
-    The learning rate is constant after warm-up and the random states are stored, so going
-    on from it gives exactly the longer run: a longer profile reuses a shorter one's work.
+    The learning rate is constant after warm-up (until a cool-down, see `starts`) and the
+    random states are stored, so going on from it gives exactly the longer run: a longer
+    profile reuses a shorter one's work.
     """
     meta, steps = run_meta(config, seed, meta), config.steps
     best, best_step = None, -1
@@ -107,8 +132,7 @@ def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: d
             if not free or not usable(path, then="its run will start again"):
                 continue
             state = torch.load(path, weights_only=True, map_location="cpu")
-        ok = without_steps(state["meta"]) == without_steps(meta)
-        if ok and best_step < state["step"] <= steps:
+        if starts(state["meta"], state["step"], meta, steps) and best_step < state["step"]:
             best, best_step = path, state["step"]
     return best
 
@@ -164,7 +188,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
             diff = config_diff(state["meta"], meta)
             if diff:
                 raise ArtifactMismatch(f"checkpoint {checkpoint} has another config: {'; '.join(diff)}")
-        elif without_steps(state["meta"]) != without_steps(meta) or state["step"] > config.steps:
+        elif not starts(state["meta"], state["step"], meta, config.steps):
             raise ArtifactMismatch(f"{source} is not a shorter run of this config")
         model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])

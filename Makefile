@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -27,6 +27,7 @@ help:
 	@echo "make table1  Table I (Maze2d-Large avoidance: Diffuser, SafeDiffuser, LTLDoG-S, LTLDoG-R)"
 	@echo "make table9  Table IX (the avoidance plans rolled out with controllers C1 and C2)"
 	@echo "make table6  Table VI (U-Maze: classifier guidance against LTLDoG-R)"
+	@echo "make table-generalisation  LTLDoG-R on formula shapes it never saw (U-Maze; not in the paper)"
 	@echo "make fig-maze2d-avoidance  plans of the four methods around the blocks"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
@@ -143,6 +144,8 @@ table6: results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb
 
 fig-maze2d-avoidance: results/notebooks/fig_maze2d_avoidance_$(PROFILE).ipynb
 
+table-generalisation: results/notebooks/table_generalisation_$(PROFILE).ipynb
+
 # One HTML page of PROFILE's executed notebooks, figures embedded (results/report.html for laptop).
 REPORT := results/report$(if $(filter-out laptop,$(PROFILE)),_$(PROFILE)).html
 report: $(STAMP)
@@ -154,9 +157,9 @@ readme: $(STAMP)
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation
 
 clean-venv:
 	rm -rf $(VENV)

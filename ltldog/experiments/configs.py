@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 from ..ltl import Formula
+from ..ltl.shapes import SHAPES
 
 SCHEMA = 2  # bump when what an artifact holds changes without a config changing
 MAZES = ("umaze", "medium", "large")
@@ -147,10 +148,13 @@ class TargetRecipe:
 class ValueConfig:
     """LTLDoG-R's value model: the reduction of its trajectory features over time (`ValueNet`:
     "meanmax", the project's; "mean"; "flatten", the authors' Maze2d net; reference §6),
-    how many training windows get targets (the authors: all), and the target recipe."""
+    how many training windows get targets (the authors: all), the target recipe, and the form
+    formulas reach the graph encoder in ("as_written"; "until": F, G, W, R rewritten in Until,
+    `ltldog.ltl.shapes.until_form`)."""
     pool: str = "meanmax"
     windows: int = 10**9
     targets: TargetRecipe = field(default_factory=TargetRecipe)
+    graph_form: str = field(default="as_written", metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -211,6 +215,26 @@ class ReplanConfig:
         if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in HORIZON_POLICIES:
             raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon one of "
                              f"{HORIZON_POLICIES}, got {self}")
+
+
+@dataclass(frozen=True)
+class GeneralisationConfig:
+    """The formula-shape generalisation protocol (`ltldog.experiments.generalisation`, this
+    project's): LTLDoG-R trains on the first `train_per_shape` seeded instances of each of
+    `train_shapes` (`ltldog.ltl.shapes`); it is tested on `test_per_shape` instances of each
+    of `test_shapes`, which it never saw, and on `test_per_shape` further instances of each
+    training shape (the same-shape split), each planned `trials` times from seeded starts."""
+    train_shapes: tuple[str, ...] = ("until", "sequence", "visit_all")
+    test_shapes: tuple[str, ...] = ("always_not", "reach_avoid", "avoid_sequence")
+    train_per_shape: int = 60
+    test_per_shape: int = 20
+    trials: int = 2
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.train_shapes + self.test_shapes) - set(SHAPES))
+        if unknown or set(self.train_shapes) & set(self.test_shapes):
+            raise ValueError(f"GeneralisationConfig needs known, disjoint train and test shapes; unknown {unknown}, "
+                             f"both {sorted(set(self.train_shapes) & set(self.test_shapes))}")
 
 
 @dataclass(frozen=True)

@@ -9,13 +9,13 @@ draws its own (`seeds`). `table` aggregates trial rows into the tidy schema of D
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from ..envs.maze2d import Maze
-from ..ltl import authors_formulas, formula_set
+from ..ltl import Formula, authors_formulas, formula_set
 from ..paths import artifacts
 from . import maze_planning as mp
 from . import seeds
@@ -56,18 +56,24 @@ def ltl_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:
 
 
 def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS, *, n_trials: int | None = None,
-                formula_sets: Sequence[str] = ("train", "test"), shard: tuple[int, int] = (0, 1),
-                controller: str = "C1") -> pd.DataFrame:
+                formula_sets: Sequence[str] | None = None, shard: tuple[int, int] = (0, 1),
+                controller: str = "C1", sets: Mapping[str, Sequence[Formula]] | None = None,
+                task: Task | None = None) -> pd.DataFrame:
     """One row per trial: env, method, formulas, formula, trial, the seeds and the metrics of
     `trials.trial_metrics`, for every method and formula set. Plans are sampled on the run's
-    device; it is not part of the cache key."""
+    device; it is not part of the cache key. The formula sets are the profile's ("train",
+    "test"), or `sets` {name: formulas} with `task` the value models' training task (default:
+    the profile's training formulas)."""
     k, n_shards = shard
     if not 0 <= k < n_shards:
         raise ValueError(f"shard must be (k, n) with 0 <= k < n, got {shard}")
     profile, n_trials = run.profile, n_trials or run.profile.evaluation.trials
     planner = run.planner(maze_name)
-    sets = evaluation_formulas(profile, planner.maze, run.seed)
-    task = Task(maze_name, "ltl", tuple(sets["train"]))  # = ltl_task, without drawing the sets again
+    custom = sets is not None
+    profile_sets = evaluation_formulas(profile, planner.maze, run.seed)
+    sets = dict(sets) if custom else profile_sets
+    task = task or Task(maze_name, "ltl", tuple(profile_sets["train"]))  # = ltl_task, without drawing the sets again
+    formula_sets = list(formula_sets or sets)
     frames = []
     for method in methods:
         settings = guidance(method, profile, task, run.seed)
@@ -76,7 +82,9 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
             raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=planner.identity, sampling=profile.sampling,
-                               guidance=settings, formula_set=profile.evaluation.formula_set, set=set_name,
+                               guidance=settings, set=set_name,
+                               **({"formulas": [str(f) for f in sets[set_name]]} if custom
+                                  else {"formula_set": profile.evaluation.formula_set}),
                                n_trials=n_trials, shard=list(shard), controller=controller,
                                c2=profile.evaluation.c2, seed=run.seed,
                                **({"replan": profile.replan} if closed_loop else {}))

@@ -32,6 +32,7 @@ class Method:
     recompute: bool = False  # LTLDoG-S: recompute the gradient per repeat (the project's variant)
     refine: bool = False  # LTLDoG-S, then refine the failing plans (the project's variant)
     pool: str | None = None  # LTLDoG-R: the value net's pooling; None: the profile's
+    graph_form: str | None = None  # LTLDoG-R: the form formulas reach the encoder in; None: the profile's
     replan: bool = False  # executed closed loop, replanning with the progressed formula (profile.replan)
 
 
@@ -48,6 +49,7 @@ METHODS = {m.name: m for m in (
     Method("ltldog_r_flatten", "regressor", pool="flatten"),  # the authors' value net: no pooling
     Method("ltldog_s_replan", "posterior", recompute=True, replan=True),  # closed loop (not in the paper)
     Method("ltldog_r_replan", "regressor", replan=True),
+    Method("ltldog_r_until_form", "regressor", graph_form="until"),  # formulas encoded in Until (not in the paper)
 )}
 
 
@@ -92,7 +94,7 @@ def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidan
         p = profile.posterior
         return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
                                  m.recompute, m.semantics, m.refine)
-    spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool)
+    spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool, graph_form=m.graph_form)
     return LearnedGuidance(profile.learned, spec)
 
 

@@ -25,6 +25,7 @@ from ..data.windows import ACTION_DIM, TRANSITION_DIM, WindowDataset, endpoint_c
 from ..envs import maze2d
 from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
+from ..ltl.shapes import GRAPH_FORMS
 from ..models.diffusion import apply_conditioning, noise_schedule, q_sample
 from ..models.loading import load_weights
 from ..models.regressor import ValueNet
@@ -83,6 +84,11 @@ class ValueModelSpec:
     n_diffusion_steps: int
     train: TrainConfig
     profile_name: str = field(default="", metadata={"key": False})
+    graph_form: str = field(default="as_written", metadata={"key": "unless_default"})
+
+    def __post_init__(self) -> None:
+        if self.graph_form not in GRAPH_FORMS:
+            raise ValueError(f"graph_form must be one of {sorted(GRAPH_FORMS)}, got {self.graph_form!r}")
 
     @property
     def job(self) -> str:
@@ -92,8 +98,9 @@ class ValueModelSpec:
 
 
 def value_model_spec(profile: Profile, task: Task, kind: str = "regressor", seed: int = 0, *,
-                     pool: str | None = None) -> ValueModelSpec:
-    """The spec of the profile's value model of `kind` for `task` (`pool` None: the profile's)."""
+                     pool: str | None = None, graph_form: str | None = None) -> ValueModelSpec:
+    """The spec of the profile's value model of `kind` for `task` (`pool`, `graph_form` None:
+    the profile's)."""
     if kind not in ("regressor", "classifier"):
         raise ValueError(f"kind must be 'regressor' or 'classifier', got {kind!r}")
     planner = for_maze(profile.planner, task.maze_name)
@@ -101,7 +108,8 @@ def value_model_spec(profile: Profile, task: Task, kind: str = "regressor", seed
     targets = TargetSpec(task.maze_name, task.regions, for_maze(profile.data, task.maze_name), planner.knots,
                          planner.stride, value.windows, tuple(task.train_formulas), value.targets, seed)
     return ValueModelSpec(targets, kind, planner.dim, tuple(planner.dim_mults), pool or value.pool,
-                          planner.n_diffusion_steps, for_maze(profile.value_train, task.maze_name), profile.name)
+                          planner.n_diffusion_steps, for_maze(profile.value_train, task.maze_name), profile.name,
+                          graph_form or value.graph_form)
 
 
 def window_subset(index: np.ndarray, n: int) -> np.ndarray:
@@ -129,16 +137,23 @@ def compute_targets(dataset: WindowDataset, maze, formulas: Sequence[Formula], i
 
 
 class ValueModel(nn.Module):
-    """A ValueNet reading trajectories noised by the planner's schedule; `kind` "regressor" or "classifier"."""
+    """A ValueNet reading trajectories noised by the planner's schedule; `kind` "regressor" or
+    "classifier"; formulas reach its graph encoder in `graph_form` (`ltldog.ltl.shapes`)."""
 
-    def __init__(self, net: ValueNet, *, n_diffusion_steps: int, kind: str = "regressor") -> None:
+    def __init__(self, net: ValueNet, *, n_diffusion_steps: int, kind: str = "regressor",
+                 graph_form: str = "as_written") -> None:
         super().__init__()
         if kind not in ("regressor", "classifier"):
             raise ValueError(f"kind must be 'regressor' or 'classifier', got {kind!r}")
         self.net, self.kind, self.n_diffusion_steps = net, kind, n_diffusion_steps
+        self.graph_form = graph_form
         schedule = noise_schedule(n_diffusion_steps)
         self.register_buffer("sqrt_alphas_cumprod", schedule["sqrt_alphas_cumprod"])
         self.register_buffer("sqrt_one_minus_alphas_cumprod", schedule["sqrt_one_minus_alphas_cumprod"])
+
+    def graphs(self, formulas: Sequence[Formula], props: Sequence[str]):
+        """The formula graphs the encoder reads, of `formulas` in this model's graph form."""
+        return batch_graphs([GRAPH_FORMS[self.graph_form](f) for f in formulas], list(props))
 
     def noisy(self, x0: torch.Tensor, cond, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         """x_t ~ q(x_t | x0) at steps t (B,) with the start and goal `cond` re-applied."""
@@ -158,7 +173,7 @@ class ValueModel(nn.Module):
 def build_value_model(spec: ValueModelSpec, n_formula_features: int) -> ValueModel:
     net = ValueNet(transition_dim=TRANSITION_DIM, n_formula_features=n_formula_features, dim=spec.dim,
                    dim_mults=spec.dim_mults, pool=spec.pool, knots=spec.targets.knots)
-    return ValueModel(net, n_diffusion_steps=spec.n_diffusion_steps, kind=spec.kind)
+    return ValueModel(net, n_diffusion_steps=spec.n_diffusion_steps, kind=spec.kind, graph_form=spec.graph_form)
 
 
 def value_model_folder(spec: ValueModelSpec):
@@ -227,7 +242,7 @@ def _train_value_model(model: ValueModel, spec: ValueModelSpec, task: Task, iden
     held = window_subset(held_part, VALIDATION_WINDOWS)
     held_targets = compute_targets(windows, task.maze(), spec.targets.formulas, held, spec.targets.recipe,
                                    progress=False)
-    graph = batch_graphs(list(spec.targets.formulas), list(task.maze().regions))
+    graph = model.graphs(spec.targets.formulas, task.maze().regions)
 
     def batches(idx: np.ndarray, values: np.ndarray):
         def draw(rng: np.random.Generator, size: int):
@@ -272,8 +287,7 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
     target's), "positive_share" (of the targets), "n"}; the targets are `compute_targets`'.
     """
     targets = compute_targets(dataset, maze, formulas, index, progress=False)  # the default recipe
-    graph = batch_graphs(list(formulas), list(maze.regions))
-    embedding = model.net.formula(graph)
+    embedding = model.net.formula(model.graphs(formulas, maze.regions))
     w, k = (a.ravel() for a in np.meshgrid(np.arange(len(index)), np.arange(len(formulas)), indexing="ij"))
     gen = torch.Generator().manual_seed(seed)
     rows = []
@@ -303,7 +317,7 @@ def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequen
     device = next(model.parameters()).device
     row = torch.tensor([position[f] for f in formulas], device=device)
     with torch.no_grad():
-        embedding = model.net.formula(batch_graphs(unique, list(props)).to(device))[row]
+        embedding = model.net.formula(model.graphs(unique, props).to(device))[row]
 
     def value(x_t: torch.Tensor, t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
         return model.net(x_t, t, embedding[rows])

@@ -20,6 +20,8 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "table9_controllers": (["table9_smoke.csv"], ["table9_smoke.png", "table9_smoke.pdf"]),
     "table6_ablation_classifier": (["table6_smoke.csv"], ["table6_smoke.png", "table6_smoke.pdf"]),
     "fig_maze2d_avoidance": ([], ["fig_maze2d_avoidance_smoke.png", "fig_maze2d_avoidance_smoke.pdf"]),
+    "table_generalisation": (["table_generalisation_smoke.csv"],
+                             ["table_generalisation_smoke.png", "table_generalisation_smoke.pdf"]),
     "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
     "fig_pusht_policy": (["fig_pusht_policy_smoke.csv"],
                          ["fig_pusht_policy_h16_0_smoke.png", "fig_pusht_policy_h192_0_smoke.png"]),

@@ -1,0 +1,46 @@
+"""The shape-generalisation protocol: disjoint training mixture and evaluation sets, held-out
+shapes with operators the mixture lacks, and the Until graph form as a keyed option."""
+import pytest
+
+from ltldog.envs import maze2d
+from ltldog.experiments.configs import GeneralisationConfig, as_data
+from ltldog.experiments.generalisation import shape_sets
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.value_model import Task, value_model_spec
+from ltldog.ltl import Always, Eventually, Until
+from ltldog.ltl.shapes import until_form
+
+
+def _operators(formulas):
+    return {type(g) for f in formulas for g in f.subformulas()}
+
+
+def test_the_mixture_and_the_evaluation_sets_share_no_formula():
+    profile = get_profile("laptop")
+    mixture, sets = shape_sets(profile, maze2d.make("umaze"))
+    config = profile.generalisation
+    assert len(mixture) == config.train_per_shape * len(config.train_shapes) == len(set(mixture))
+    assert sorted(sets) == sorted([f"train:{s}" for s in config.train_shapes] + [f"held_out:{s}" for s in config.test_shapes])
+    for name, formulas in sets.items():
+        assert len(formulas) == config.test_per_shape and not set(formulas) & set(mixture), name
+    assert Always not in _operators(mixture)  # the held-out shapes' G is new to the encoder ...
+    assert Always in _operators(sets["held_out:reach_avoid"])
+    assert not {Always, Eventually} & _operators(until_form(f) for f in sets["held_out:reach_avoid"])  # ... not in Until form
+    assert Until in _operators(until_form(f) for f in mixture)
+
+
+def test_a_shape_cannot_be_both_trained_and_held_out():
+    with pytest.raises(ValueError, match="disjoint"):
+        GeneralisationConfig(train_shapes=("until",), test_shapes=("until",))
+    with pytest.raises(ValueError, match="unknown"):
+        GeneralisationConfig(test_shapes=("loops",))
+
+
+def test_the_graph_form_is_keyed_only_when_it_is_not_the_default():
+    profile = get_profile("smoke")
+    task = Task("umaze", "ltl", ())
+    default = value_model_spec(profile, task)
+    assert "graph_form" not in as_data(default)
+    assert as_data(value_model_spec(profile, task, graph_form="until"))["graph_form"] == "until"
+    with pytest.raises(ValueError, match="graph_form"):
+        value_model_spec(profile, task, graph_form="prefix")

@@ -5,7 +5,7 @@ import torch
 from ltldog.data.windows import MAZE2D_FIELDS, Normalizer
 from ltldog.envs import maze2d
 from ltldog.experiments.configs import SamplingConfig
-from ltldog.experiments.maze_planning import crosses_wall, reaches_goal, satisfaction
+from ltldog.experiments.maze_planning import crosses_wall, reaches_goal, satisfaction, wall_depth
 from ltldog.experiments.planner import Planner
 from ltldog.ltl import parse
 from ltldog.models.diffusion import GaussianDiffusion
@@ -62,6 +62,11 @@ def test_wall_crossing_is_detected_between_knots():
     to_goal = np.concatenate([inside[:, ::-1], inside[:, :1]], axis=1)  # last two knots at goal
     assert reaches_goal(UMAZE, to_goal).tolist() == [True]
     assert reaches_goal(UMAZE, inside[:, ::-1]).tolist() == [False]  # only the pinned end is
+    # how deep: through the one-cell wall 0.5 (its middle), along the free cells 0
+    np.testing.assert_allclose(wall_depth(UMAZE, np.concatenate([through, through[:, -1:]], 1)), [0.5], atol=0.03)
+    assert wall_depth(UMAZE, inside).tolist() == [0.0]
+    graze = np.array([[[0.0, 0.95], [1.0, -0.05]]])  # cuts the central wall's corner by 0.025
+    assert crosses_wall(UMAZE, graze)[0] and 0 < wall_depth(UMAZE, graze)[0] < 0.1
 
 
 def test_formula_value_and_satisfaction_agree_on_a_path():

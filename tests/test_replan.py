@@ -79,6 +79,9 @@ def test_the_remaining_horizon_shrinks_to_the_episode_end(planner):
 
     assert remaining_knots(300, 4, 64, 4) == 64 and remaining_knots(40, 4, 64, 4) == 12
     assert remaining_knots(3, 16, 16, 4) == 8 and remaining_knots(64, 16, 16, 4) == 8
+    # rounded down, the plan ends within the remaining steps (never below two multiples)
+    assert remaining_knots(204, 16, 16, 4, up=False) == 12 and (12 - 1) * 16 <= 204
+    assert remaining_knots(300, 16, 16, 4, up=False) == 16 and remaining_knots(40, 16, 16, 4, up=False) == 8
     assert planner.with_knots(8).plan(mp.random_starts(planner.maze, 2, seed=0), seed=0).shape == (2, 8, 4)
     starts = mp.random_starts(planner.maze, 2, seed=5)
     out = replan_episodes(planner, starts, FORMULAS[:2], unguided, ReplanConfig(period=40, horizon="remaining"),

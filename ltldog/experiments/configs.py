@@ -194,7 +194,7 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
-HORIZON_POLICIES = ("pinned", "remaining", "fixed")
+HORIZON_POLICIES = ("pinned", "remaining", "within", "fixed")
 
 
 @dataclass(frozen=True)
@@ -205,8 +205,10 @@ class ReplanConfig:
     previous plan to (1.0: every replan starts from pure noise); `horizon`: where a replan puts
     the goal: "pinned" (the planner's trained length, the goal pinned at the knot of the
     episode's end, the knots after it free and unjudged), "remaining" (the plan shortened to
-    the episode's remaining steps, rounded up to what the U-Net takes) or "fixed" (the whole
-    horizon ahead at every replan)."""
+    the episode's remaining steps, rounded up to what the U-Net takes), "within" (rounded down
+    instead, so the goal is due before the episode ends; for a planner trained on several
+    lengths, `PlannerConfig.goal_knots="lengths"`) or "fixed" (the whole horizon ahead at every
+    replan)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"

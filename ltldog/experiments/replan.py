@@ -8,7 +8,8 @@ formula that remains, warm-started from the rest of the previous plan (re-noised
 The horizon policy (`ReplanConfig.horizon`) says where each replan puts the goal: "pinned"
 keeps the planner's trained length and pins the goal at the knot of the episode's end (the
 knots after it are free, unexecuted and unjudged); "remaining" shortens the plan to the
-episode's end; "fixed" puts the goal a whole horizon ahead at every replan.
+episode's end (rounded up to what the U-Net takes), "within" to a plan that ends before it
+(rounded down); "fixed" puts the goal a whole horizon ahead at every replan.
 An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
 plan only heads for the goal. All episodes are planned
 together; one simulator is reused, set to each episode's state in turn (a point mass's state
@@ -73,11 +74,13 @@ def shifted(plans: np.ndarray, knots: int) -> np.ndarray:
     return np.concatenate([rest, pad], axis=1)
 
 
-def remaining_knots(steps: int, stride: int, full: int, multiple: int) -> int:
-    """Knots covering `steps` more environment steps, rounded up to a multiple of `multiple`
-    (at least two multiples), at most `full`."""
-    knots = -(-steps // stride) + 1
-    return min(full, max(2 * multiple, -(-knots // multiple) * multiple))
+def remaining_knots(steps: int, stride: int, full: int, multiple: int, *, up: bool = True) -> int:
+    """Knots covering `steps` more environment steps, rounded up (`up`; down: knots whose
+    plan ends within them) to a multiple of `multiple` (at least two multiples), at most `full`."""
+    if up:
+        knots = -(-steps // stride) + 1
+        return min(full, max(2 * multiple, -(-knots // multiple) * multiple))
+    return min(full, max(2 * multiple, (steps // stride + 1) // multiple * multiple))
 
 
 def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
@@ -143,8 +146,9 @@ def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner:
     """The planner of a replan at step `t` of a `total`-step episode under a horizon policy."""
     if policy == "fixed":
         return planner
-    if policy == "remaining":
-        return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple))
+    if policy in ("remaining", "within"):
+        return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple,
+                                                  up=policy == "remaining"))
     return planner.with_goal_at(min(planner.knots - 1, max(1, -(-(total - t) // planner.stride))))
 
 

@@ -132,3 +132,14 @@ def test_decided_formulas_are_replanned_unguided(planner):
     out = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
                           ReplanConfig(period=40), seed=0, steps=80)
     assert list(out.satisfied) == [True, False, True] and list(out.decided) == [40, 40, 40]
+
+
+def test_arrival_replans_only_where_a_plan_length_meets_the_first_plans_arrival():
+    from types import SimpleNamespace
+
+    from ltldog.experiments.replan import _horizon
+
+    planner = SimpleNamespace(knots=16, stride=16, knot_multiple=4, with_knots=lambda k: k)
+    lengths = {t: _horizon(planner, "arrival", 300, t) for t in range(0, 300, 32)}
+    # the first plan arrives at step 240: 12 knots from step 64, 8 from 128; no other length fits
+    assert lengths == {0: 16, 32: None, 64: 12, 96: None, 128: 8, 160: None, 192: None, 224: None, 256: None, 288: None}

@@ -194,7 +194,7 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
-HORIZON_POLICIES = ("pinned", "remaining", "within", "fixed")
+HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "fixed")
 
 
 @dataclass(frozen=True)
@@ -207,8 +207,10 @@ class ReplanConfig:
     episode's end, the knots after it free and unjudged), "remaining" (the plan shortened to
     the episode's remaining steps, rounded up to what the U-Net takes), "within" (rounded down
     instead, so the goal is due before the episode ends; for a planner trained on several
-    lengths, `PlannerConfig.goal_knots="lengths"`) or "fixed" (the whole horizon ahead at every
-    replan)."""
+    lengths, `PlannerConfig.goal_knots="lengths"`), "arrival" (the goal due when the first plan
+    had it: a replan plans exactly the steps left when that is a length the U-Net takes, else
+    the current plan goes on; for such a planner too) or "fixed" (the whole horizon ahead at
+    every replan)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"

@@ -9,7 +9,10 @@ The horizon policy (`ReplanConfig.horizon`) says where each replan puts the goal
 keeps the planner's trained length and pins the goal at the knot of the episode's end (the
 knots after it are free, unexecuted and unjudged); "remaining" shortens the plan to the
 episode's end (rounded up to what the U-Net takes), "within" to a plan that ends before it
-(rounded down); "fixed" puts the goal a whole horizon ahead at every replan.
+(rounded down); "arrival" keeps the first plan's arrival time: a replan plans exactly the
+steps left to it, at the steps where that is a length the U-Net takes, and otherwise the
+current plan goes on (for a planner trained on several lengths); "fixed" puts the goal a
+whole horizon ahead at every replan.
 An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
 plan only heads for the goal. All episodes are planned
 together; one simulator is reused, set to each episode's state in turn (a point mass's state
@@ -124,7 +127,11 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             if t >= total:
                 break
             tic = time.perf_counter()
-            now = _horizon(planner, config.horizon, total, t)
+            upcoming = _horizon(planner, config.horizon, total, t)
+            if upcoming is None:  # no plan length fits the arrival time: go on with the current plan
+                plans = shifted(plans, n // stride)
+                continue
+            now = upcoming
             init = shifted(plans, n // stride)[:, :now.knots]
             init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
@@ -142,10 +149,16 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
                           decided, replans, counter.rows / len(starts), seconds / len(starts), first_plans)
 
 
-def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner:
-    """The planner of a replan at step `t` of a `total`-step episode under a horizon policy."""
+def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner | None:
+    """The planner of a replan at step `t` of a `total`-step episode under a horizon policy
+    (None: "arrival" has no plan length that arrives on time; the current plan goes on)."""
     if policy == "fixed":
         return planner
+    if policy == "arrival":
+        steps = (planner.knots - 1) * planner.stride - t  # to the first plan's arrival
+        knots = steps // planner.stride + 1
+        fits = steps >= 0 and knots % planner.knot_multiple == 0 and knots >= 2 * planner.knot_multiple
+        return planner.with_knots(knots) if fits else None
     if policy in ("remaining", "within"):
         return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple,
                                                   up=policy == "remaining"))

@@ -93,6 +93,16 @@ def test_posterior_guide_leaves_satisfied_plans_alone():
     assert torch.equal(plain, guided)
 
 
+def test_a_margin_keeps_guiding_plans_that_satisfy_without_room_to_spare():
+    d = tiny(T=6)
+    cond = {0: torch.zeros(4, 4), 15: torch.zeros(4, 4)}
+    barely = lambda x0, rows: 0.05 + 1e-3 * x0[:, :, 2].mean(1).tanh()  # noqa: E731  (in 0.049 .. 0.051)
+    plain = sample(d, cond, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(plain, sample(d, cond, PosteriorGuide(barely, t_stopgrad=0), generator=torch.Generator().manual_seed(0)))
+    guided = sample(d, cond, PosteriorGuide(barely, t_stopgrad=0, margin=0.1), generator=torch.Generator().manual_seed(0))
+    assert not torch.equal(plain, guided)  # 0.05 satisfies, but not by the margin 0.1
+
+
 def test_apply_conditioning_copies():
     x = torch.zeros(2, 4, 6)
     y = apply_conditioning(x, {0: torch.ones(2, 4)}, action_dim=2)

@@ -13,6 +13,9 @@ Named options:
 - `recompute=True` (this project's variant): recompute the gradient before every repeat,
   as the gradient of the value of x0(x_s) with respect to x_s, instead of re-adding the
   first gradient.
+- `margin` (this project's): guide until the value exceeds `margin` instead of 0, so a plan
+  satisfies with room to spare (in Maze2d the value is a distance to the regions' borders,
+  world units) and a controller's tracking error does not undo it.
 """
 from __future__ import annotations
 
@@ -37,6 +40,7 @@ class PosteriorGuide(Guide):
     t_stopgrad: int = 2
     check_step: str = "s"
     recompute: bool = False
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.check_step not in ("s", "t"):
@@ -60,7 +64,7 @@ class PosteriorGuide(Guide):
     def _unsatisfied(self, diffusion, x_s: torch.Tensor, t: int, s: int, cond: Cond, rows) -> torch.Tensor:
         step = t if self.check_step == "t" else s
         with torch.no_grad():
-            return self.value_fn(self._x0(diffusion, x_s, step, cond), rows) <= 0
+            return self.value_fn(self._x0(diffusion, x_s, step, cond), rows) <= self.margin
 
     def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
                    t: int, s: int, cond: Cond) -> torch.Tensor:

@@ -23,7 +23,7 @@ from ..paths import RESULTS
 
 ORDER = ("fig_maze2d_world", "planner_check", "table3_maze2d_ltl", "fig_maze2d_ltl", "fig_horizon",
          "table1_maze2d_avoidance", "table9_controllers", "table6_ablation_classifier", "fig_maze2d_avoidance",
-         "fig_pusht_world", "fig_pusht_policy")
+         "fig_pusht_world", "fig_pusht_policy", "table_generalisation")
 
 
 def title_of(notebook) -> str | None:

@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -34,6 +34,7 @@ help:
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
+	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; H16 trains on it)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
 	@echo "make readme  rewrite README.md's results block from the committed CSVs"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
@@ -72,6 +73,11 @@ pusht-demos: $(STAMP)
 PUSHT_EPISODES ?= 406
 pusht-augmented: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --workers $(WORKERS)
+
+# The augmented set's copies trimmed to their expert-continued part (H16's laptop set); it
+# reuses the augmented build's cached copies (seconds), or makes them (about 7 min of one core).
+pusht-trimmed: $(STAMP)
+	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --trim --out ltldog/data/assets/pusht_trimmed.zarr.zip --workers $(WORKERS)
 
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.

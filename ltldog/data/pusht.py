@@ -22,13 +22,15 @@ from ltldog.integrity import verified_file
 
 DEFAULT_DEMOS = Path(__file__).with_name("assets") / "pusht_expert.zarr.zip"
 AUGMENTED_DEMOS = Path(__file__).with_name("assets") / "pusht_augmented.zarr.zip"
-DEMO_SETS = {"expert": DEFAULT_DEMOS, "augmented": AUGMENTED_DEMOS}
-REMAKE = {DEFAULT_DEMOS: "make pusht-demos", AUGMENTED_DEMOS: "make pusht-augmented"}
+TRIMMED_DEMOS = Path(__file__).with_name("assets") / "pusht_trimmed.zarr.zip"
+DEMO_SETS = {"expert": DEFAULT_DEMOS, "augmented": AUGMENTED_DEMOS, "trimmed": TRIMMED_DEMOS}
+REMAKE = {DEFAULT_DEMOS: "make pusht-demos", AUGMENTED_DEMOS: "make pusht-augmented", TRIMMED_DEMOS: "make pusht-trimmed"}
 
 
 def demo_path(demos: str | os.PathLike | None = None) -> Path:
     """The file of a named demonstration set ("expert": the base set, "augmented": the
-    laptop's augmented set, both shipped) or of a path; None: the base set."""
+    laptop's augmented set, "trimmed": the base set plus the augmented copies' expert parts,
+    all shipped) or of a path; None: the base set."""
     if demos is None:
         return DEFAULT_DEMOS
     return DEMO_SETS.get(str(demos), Path(demos))

@@ -133,10 +133,12 @@ def _laptop() -> Profile:
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),
         evaluation=EvalConfig(trials=2, avoid_groups=2),  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
-        # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the base set
-        # (it scores higher than the augmented set at this length), H192 on the shipped
-        # augmented set; the sizing study is in docs/pusht-policy.md (benchmarks/pusht_sizing.py).
-        policy=PolicyConfig(demos={"h16": "expert", "h192": "augmented"}, down_dims=(32, 64, 128), step_embed_dim=64),
+        # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the shipped
+        # trimmed set (the base set plus the augmented copies' expert parts: it scores higher
+        # than the base set, which scores higher than the augmented set, at this length), H192
+        # on the shipped augmented set; the sizing study is in docs/pusht-policy.md
+        # (benchmarks/pusht_sizing.py).
+        policy=PolicyConfig(demos={"h16": "trimmed", "h192": "augmented"}, down_dims=(32, 64, 128), step_embed_dim=64),
         policy_train=TrainConfig(steps={"h16": 18000, "h192": 10000}, batch_size={"h16": 256, "h192": 64}, lr=3e-4,
                                  warmup=500, ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=2000,
                                  eval_every=2000))

@@ -41,9 +41,9 @@ def main() -> None:
                                   margin=margin)
         plans = planner.plan(starts, None if margin is None else guide, seed=11)
         rolled = mp.execute(planner.maze, plans, stride=planner.stride)
-        raw = mp.upsample_plans(plans, planner.stride)
-        off = np.array([np.linalg.norm(r.states[: raw.shape[1], :2] - raw[i, : len(r.states), :2][: raw.shape[1]], axis=1).max()
-                        for i, r in enumerate(rolled)])
+        raw = mp.upsample_plans(plans, planner.stride)  # (B, T, 4), T <= the episode's states
+        off = np.array([np.linalg.norm(r.states[: raw.shape[1], :2] - path[:, :2], axis=1).max()
+                        for r, path in zip(rolled, raw)])
         planned = check(formulas, planner.maze.label(plans[..., :2]).numpy() > 0, props)
         executed = check(formulas, np.stack([r.labels for r in rolled]) > 0, props)
         print(f"| {'unguided' if margin is None else f'{margin:g}'} | {100 * planned.mean():.0f} | "

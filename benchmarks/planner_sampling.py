@@ -14,11 +14,10 @@ import argparse
 import dataclasses
 import time
 
-from ltldog.experiments.profiles import parse_fields as fields
-
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.profiles import parse_fields as fields
 
 VARIANTS = {"64 steps, eta 1 (the profile)": (64, 1.0), "256 steps, eta 1 (DDPM)": (None, 1.0),
             "64 steps, eta 0 (DDIM)": (64, 0.0), "256 steps, eta 0": (None, 0.0)}

@@ -20,13 +20,12 @@ import time
 import numpy as np
 import torch
 
-from ltldog.experiments.profiles import parse_fields as fields
-
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.ltl_table import evaluation_formulas
 from ltldog.experiments.methods import guidance, method_guides
 from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.profiles import parse_fields as fields
 from ltldog.experiments.replan import EvaluationCounter, ReplanConfig, replan_episodes
 from ltldog.experiments.value_model import Task
 from ltldog.ltl import check

@@ -103,10 +103,14 @@ def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str |
         tasks.append((i, k, mirror, int(rng.integers(2**31))))
     done = _run(_augment_one, [(str(folder), base[i], i, k, m, s) for i, k, m, s in tasks], workers,
                 "augmenting", stop=lambda d: sum(e["success"] for e in d) >= need)
-    copies = [(e, len(base[i]["state"]) - 1) for e, (i, *_) in zip(done, tasks) if e["success"]][:need]
-    if trim:
-        copies = [({k: e[k][start:] for k in ("states", "actions", "n_contacts")}, start) for e, start in copies]
-    return write_demos([as_episode(e, i) for i, e in enumerate(base)] + [e for e, _ in copies], path, compact=compact)
+    kept = [(e, i) for e, (i, *_) in zip(done, tasks) if e["success"]][:need]
+    copies = [_expert_part(e, len(base[i]["state"]) - 1) if trim else e for e, i in kept]
+    return write_demos([as_episode(e, i) for i, e in enumerate(base)] + copies, path, compact=compact)
+
+
+def _expert_part(copy: dict, start: int) -> dict:
+    """A copy's frames from `start` on (the mapped episode's last state: where the expert took over)."""
+    return {k: copy[k][start:] for k in ("states", "actions", "n_contacts")}
 
 
 def _augment_one(args) -> dict:

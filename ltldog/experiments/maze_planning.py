@@ -12,29 +12,28 @@ from ..envs.control import rollout
 from ..envs.maze2d import Maze
 from ..ltl import Formula, check, evaluate
 
-def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
-    """(B, H, >=2) world plans -> (B,) bool: the piecewise-linear path enters a wall cell."""
+def dense_path(plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
+    """(B, H, >=2) world plans -> (B, N, 2) points along each piecewise-linear path, at most
+    `spacing` apart, the knots included."""
     xy = plans[..., :2]
     seg = np.linalg.norm(np.diff(xy, axis=1), axis=-1).max()
-    n = max(1, int(np.ceil(seg / spacing)))
-    frac = np.linspace(0, 1, n, endpoint=False)
+    frac = np.linspace(0, 1, max(1, int(np.ceil(seg / spacing))), endpoint=False)
     dense = xy[:, :-1, None] + frac[None, None, :, None] * np.diff(xy, axis=1)[:, :, None]
-    dense = np.concatenate([dense.reshape(len(xy), -1, 2), xy[:, -1:]], axis=1)
-    return ~maze.is_free(dense).all(axis=1)
+    return np.concatenate([dense.reshape(len(xy), -1, 2), xy[:, -1:]], axis=1)
+
+
+def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
+    """(B, H, >=2) world plans -> (B,) bool: the piecewise-linear path enters a wall cell."""
+    return ~maze.is_free(dense_path(plans, spacing)).all(axis=1)
 
 
 def wall_depth(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
     """(B, H, >=2) world plans -> (B,) how far, in world units (a cell is 1), the
     piecewise-linear path goes into the walls at its deepest: 0 for a path that keeps to the
     free cells, up to 0.5 through a one-cell wall; corner cuts read a few hundredths."""
-    xy = plans[..., :2]
-    seg = np.linalg.norm(np.diff(xy, axis=1), axis=-1).max()
-    frac = np.linspace(0, 1, max(1, int(np.ceil(seg / spacing))), endpoint=False)
-    dense = xy[:, :-1, None] + frac[None, None, :, None] * np.diff(xy, axis=1)[:, :, None]
-    dense = np.concatenate([dense.reshape(len(xy), -1, 2), xy[:, -1:]], axis=1)
     centres = np.array([maze.cell_to_xy(i, j) for i, j in maze.free_cells])  # (M, 2), cells of side 1
-    out = np.zeros(len(xy))
-    for b, points in enumerate(dense):
+    out = np.zeros(len(plans))
+    for b, points in enumerate(dense_path(plans, spacing)):
         walled = points[~maze.is_free(points)]
         if len(walled):
             gap = np.clip(np.abs(walled[:, None] - centres[None]) - 0.5, 0.0, None)

@@ -11,18 +11,15 @@ import time, sys
 from ltldog.envs import maze2d
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.configs import LearnedGuidanceConfig
-from ltldog.experiments.ltl_table import evaluation_formulas, ltl_task
+from ltldog.experiments.ltl_table import ltl_task, tuning_formulas
 from ltldog.experiments.methods import PosteriorGuidance, posterior_guides
 from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.value_model import ensure_value_model, learned_guides, value_model_spec
-from ltldog.ltl import formula_set
 P = get_profile("laptop"); maze = maze2d.make("umaze")
 planner = ensure_planner(P, "umaze", 0, progress=False)
 props = list(maze.regions)
-evaluation = evaluation_formulas(P, maze)
-test = set(evaluation["train"] + evaluation["test"])
-tune = [f for f in formula_set("Until_1_2_1_1", props, 390, seed=7) if f not in test][:40]
+tune = tuning_formulas(P, maze)
 per = [f for f in tune for _ in range(3)]
 starts = mp.random_starts(maze, len(per), seed=99)
 specs = [arg.split(":") for arg in sys.argv[1:]]

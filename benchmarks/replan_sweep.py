@@ -47,7 +47,7 @@ def main() -> None:
     ap.add_argument("--formulas", type=int, default=40)
     ap.add_argument("--periods", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--depths", type=float, nargs="+", default=[0.25, 0.5, 1.0])
-    ap.add_argument("--horizons", nargs="+", default=["pinned"], help="pinned, remaining and / or fixed")
+    ap.add_argument("--horizons", nargs="+", default=["pinned"], help="of configs.HORIZON_POLICIES")
     args = ap.parse_args()
     laptop = get_profile(args.profile)
     train = fields(args.train)

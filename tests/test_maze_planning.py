@@ -124,3 +124,20 @@ def test_guided_planning_on_cuda_matches_cpu():
         planner = tiny_planner(16, device)
         runs.append(planner.plan(starts, posterior_guides(planner, [parse("F p0")] * 4, settings), seed=0))
     assert np.isfinite(runs[1]).all() and runs[1].shape == runs[0].shape  # the two RNGs differ
+
+
+def test_the_path_value_judges_what_the_knots_skip():
+    from ltldog.experiments.maze_planning import upsample_plans
+
+    p0 = UMAZE.regions["p0"]
+    step = np.array([2.5 * p0.half_size, 0.0])  # knots either side of p0, the segment through its centre
+    knots = np.stack([p0.centre - step, p0.centre + step] * 4)[None]  # (1, 8, 2): back and forth
+    wide = Normalizer(np.array([-1, -1, -4, -4, -5, -5.0]), np.array([1, 1, 4, 4, 5, 5.0]), MAZE2D_FIELDS)
+    x0 = torch.zeros(1, 8, 6, dtype=torch.float64)
+    x0[..., 2:4] = torch.as_tensor(wide["position"].normalize(knots))
+    planner = tiny_planner()
+    planner, strided = (Planner(planner.diffusion, wide, UMAZE, planner.sampling, stride=s) for s in (1, 4))
+    avoid = [parse("G !p0")]
+    assert strided.formula_value(avoid)(x0) > 0 > strided.formula_value(avoid, path=True)(x0)
+    assert planner.formula_value(avoid, path=True)(x0) == planner.formula_value(avoid)(x0)  # stride 1: the same
+    np.testing.assert_allclose(upsample_plans(x0, 4).numpy(), upsample_plans(x0.numpy(), 4))

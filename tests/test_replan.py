@@ -143,3 +143,14 @@ def test_arrival_replans_only_where_a_plan_length_meets_the_first_plans_arrival(
     lengths = {t: _horizon(planner, "arrival", 300, t) for t in range(0, 300, 32)}
     # the first plan arrives at step 240: 12 knots from step 64, 8 from 128; no other length fits
     assert lengths == {0: 16, 32: None, 64: 12, 96: None, 128: 8, 160: None, 192: None, 224: None, 256: None, 288: None}
+
+
+def test_rounded_arrival_replans_every_period_near_the_first_plans_arrival():
+    from types import SimpleNamespace
+
+    from ltldog.experiments.replan import _horizon
+
+    planner = SimpleNamespace(knots=16, stride=16, knot_multiple=4, with_knots=lambda k: k)
+    lengths = {t: _horizon(planner, "arrival_rounded", 300, t) for t in range(0, 300, 32)}
+    # arrival at 240 (first plan): rounded up while that ends by step 300, else none fits
+    assert lengths == {0: 16, 32: 16, 64: 12, 96: 12, 128: 8, 160: 8, 192: None, 224: None, 256: None, 288: None}

@@ -103,11 +103,14 @@ class SamplingConfig:
 class PosteriorConfig:
     """LTLDoG-S (the authors': scale 10, 10 repeats, t_stopgrad 2; reference §5). The
     project's variant recomputes the gradient per repeat and has its own scale, chosen on
-    formulas outside the evaluation set (benchmarks/guidance_sweep.py)."""
+    formulas outside the evaluation set (benchmarks/guidance_sweep.py). The path variant
+    (`ltldog_s_path`) guides until the planned path's value exceeds `path_margin` (world units),
+    chosen the same way (benchmarks/guide_margin.py --path --tuning)."""
     scale: float = 10.0
     n_guide_steps: int = 10
     t_stopgrad: int = 2
     scale_recompute: float = 1.0
+    path_margin: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -194,7 +197,7 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
-HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "fixed")
+HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "arrival_rounded", "fixed")
 
 
 @dataclass(frozen=True)
@@ -209,7 +212,8 @@ class ReplanConfig:
     instead, so the goal is due before the episode ends; for a planner trained on several
     lengths, `PlannerConfig.goal_knots="lengths"`), "arrival" (the goal due when the first plan
     had it: a replan plans exactly the steps left when that is a length the U-Net takes, else
-    the current plan goes on; for such a planner too) or "fixed" (the whole horizon ahead at
+    the current plan goes on; for such a planner too), "arrival_rounded" (a replan every period,
+the plan length nearest after that arrival time that the U-Net takes) or "fixed" (the whole horizon ahead at
     every replan)."""
     period: int = 32
     warm_depth: float = 0.25

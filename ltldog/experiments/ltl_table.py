@@ -50,6 +50,14 @@ def evaluation_formulas(profile: Profile, maze: Maze, seed: int = 0) -> dict[str
     return {"train": drawn[:n_train], "test": drawn[n_train:]}
 
 
+def tuning_formulas(profile: Profile, maze: Maze, n: int = 40) -> list:
+    """`n` Until_1_2_1_1 formulas over the maze's regions outside the evaluation sets, to
+    choose guidance settings on (benchmarks/guidance_sweep.py, guide_margin.py)."""
+    evaluation = evaluation_formulas(profile, maze)
+    seen = set(evaluation["train"] + evaluation["test"])
+    return [f for f in formula_set("Until_1_2_1_1", list(maze.regions), 390, seed=7) if f not in seen][:n]
+
+
 def ltl_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:
     """The maze's LTL task: its regions p0..p5, LTLDoG-R trained on the training formulas."""
     return Task(maze.name, "ltl", tuple(evaluation_formulas(profile, maze, seed)["train"]))

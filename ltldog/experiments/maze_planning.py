@@ -110,10 +110,15 @@ def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: in
         env.close()
 
 
-def upsample_plans(plans: np.ndarray, stride: int) -> np.ndarray:
-    """(B, H, D) knots `stride` raw steps apart -> (B, (H - 1) stride + 1, D), every state
-    column (positions and velocities alike) linearly interpolated between knots."""
+def upsample_plans(plans: np.ndarray | torch.Tensor, stride: int) -> np.ndarray | torch.Tensor:
+    """(B, H, D) knots `stride` raw steps apart -> (B, (H - 1) stride + 1, D), every column
+    (positions and velocities alike) linearly interpolated between knots; numpy or torch
+    (differentiable) in, the same out."""
     B, H, D = plans.shape
     frac = np.arange(stride) / stride
-    seg = plans[:, :-1, None] + frac[None, None, :, None] * np.diff(plans, axis=1)[:, :, None]
-    return np.concatenate([seg.reshape(B, (H - 1) * stride, D), plans[:, -1:]], axis=1)
+    if isinstance(plans, torch.Tensor):
+        frac, cat = torch.as_tensor(frac, dtype=plans.dtype, device=plans.device), torch.cat
+    else:
+        cat = np.concatenate
+    seg = plans[:, :-1, None] + frac[None, None, :, None] * (plans[:, 1:] - plans[:, :-1])[:, :, None]
+    return cat([seg.reshape(B, (H - 1) * stride, D), plans[:, -1:]], 1)

@@ -32,6 +32,7 @@ from ..paths import artifacts
 from . import seeds, shipped
 from .artifacts import ArtifactMismatch, build_command, build_lock, dataset_identity, ensure_dataset, load_checkpoint
 from .configs import PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
+from .maze_planning import upsample_plans
 from .profiles import Profile
 from .train import diffusion_loss, seeded, shorter_run, train, window_batches
 
@@ -126,16 +127,20 @@ class Planner:
         return self.normalizer.unnormalize(x.detach().cpu().numpy())[..., self.normalizer.fields["observation"]]
 
     def formula_value(self, formulas: Formula | Sequence[Formula], *, temperature: float = 1e-3,
-                      semantics: str = "ltlf"):
+                      semantics: str = "ltlf", path: bool = False):
         """`value(x0, rows=None)`: x0 (n, H, 6) normalised -> (n,) soft formula value of the planned
-        positions; `rows` picks each row's formula when `formulas` has one per batch element."""
+        positions; `rows` picks each row's formula when `formulas` has one per batch element.
+        `path`: of the planned path instead of its knots (the knots interpolated to every raw
+        step, `maze_planning.upsample_plans`: what controller C1 tracks; the same at stride 1)."""
         props = list(self.maze.regions)
         per_row = not isinstance(formulas, Formula)
 
         def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
             chosen = [formulas[i] for i in rows.tolist()] if per_row and rows is not None else formulas
-            return evaluate(chosen, self.maze.label(self.positions(x0)), props,
-                            temperature=temperature, semantics=semantics)
+            xy = self.positions(x0)
+            if path and self.stride > 1:
+                xy = upsample_plans(xy, self.stride)
+            return evaluate(chosen, self.maze.label(xy), props, temperature=temperature, semantics=semantics)
 
         return value
 

@@ -11,7 +11,9 @@ knots after it are free, unexecuted and unjudged); "remaining" shortens the plan
 episode's end (rounded up to what the U-Net takes), "within" to a plan that ends before it
 (rounded down); "arrival" keeps the first plan's arrival time: a replan plans exactly the
 steps left to it, at the steps where that is a length the U-Net takes, and otherwise the
-current plan goes on (for a planner trained on several lengths); "fixed" puts the goal a
+current plan goes on (for a planner trained on several lengths); "arrival_rounded" replans at
+every period, with the plan length the U-Net takes nearest after that arrival time (so the
+arrival moves by less than the U-Net's multiple of knots); "fixed" puts the goal a
 whole horizon ahead at every replan.
 An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
 plan only heads for the goal. All episodes are planned
@@ -159,10 +161,27 @@ def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner | Non
         knots = steps // planner.stride + 1
         fits = steps >= 0 and knots % planner.knot_multiple == 0 and knots >= 2 * planner.knot_multiple
         return planner.with_knots(knots) if fits else None
+    if policy == "arrival_rounded":
+        return _rounded_arrival(planner, total, t)
     if policy in ("remaining", "within"):
         return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple,
                                                   up=policy == "remaining"))
     return planner.with_goal_at(min(planner.knots - 1, max(1, -(-(total - t) // planner.stride))))
+
+
+def _rounded_arrival(planner: Planner, total: int, t: int) -> Planner | None:
+    """"arrival_rounded": the plan length nearest after the first plan's arrival that the U-Net
+    takes (before it if that would pass the episode's end); None once past the arrival or
+    where even the shortest plan would end after the episode."""
+    steps = (planner.knots - 1) * planner.stride - t
+    if steps <= 0:
+        return None
+    m, need = planner.knot_multiple, steps // planner.stride + 1
+    for knots in (-(-need // m) * m, need // m * m):
+        knots = min(planner.knots, knots)
+        if knots >= 2 * m and t + (knots - 1) * planner.stride <= total:
+            return planner.with_knots(knots)
+    return None
 
 
 def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, *, seed: int,

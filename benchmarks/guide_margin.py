@@ -1,11 +1,12 @@
 """Does a satisfaction margin close the plan-to-rollout gap? LTLDoG-S (recomputed gradient,
 scale 1) guiding until the formula value exceeds a margin (`PosteriorGuide.margin`, world units).
 
-    python benchmarks/guide_margin.py [--formulas 40] [--margins 0 0.1 0.2 0.3] [--path] [--tuning]
+    python benchmarks/guide_margin.py [--formulas 40] [--margins 0 0.1 0.2 0.3] [--trace path] [--tuning]
 
 The shipped U-Maze laptop planner, the first `--formulas` Table III training formulas (`--tuning`:
 formulas outside the evaluation sets, `ltl_table.tuning_formulas`) from seeded random starts,
-guiding the value of the knots (`--path`: of the planned path, `Planner.formula_value(path=True)`), the same noise for every margin (and unguided Diffuser first); one
+guiding the value of the knots (`--trace`: "path", the planned path; "tracked", C1's execution of
+it under a point-mass model; `Planner.formula_value`), the same noise for every margin (and unguided Diffuser first); one
 markdown row per margin: exact satisfaction of the plans and of their C1 rollouts, how far C1's
 rollout strays from the upsampled plan (its largest distance per episode: median and 90th
 percentile), plans crossing a wall and reaching the goal; "path sat" judges the planned path
@@ -29,7 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--formulas", type=int, default=40)
     ap.add_argument("--margins", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.3])
-    ap.add_argument("--path", action="store_true", help="guide the planned path's value, not the knots'")
+    ap.add_argument("--trace", default="knots", help="what the guide judges: knots, path or tracked")
     ap.add_argument("--tuning", action="store_true", help="formulas outside the evaluation sets")
     args = ap.parse_args()
     profile = get_profile("laptop")
@@ -42,7 +43,7 @@ def main() -> None:
           "plans reaching the goal % |\n|---|---|---|---|---|---|---|")
     for margin in [None, *args.margins]:
         def guide(index, margin=margin):
-            return PosteriorGuide(planner.formula_value([formulas[i] for i in index], path=args.path), scale=1.0,
+            return PosteriorGuide(planner.formula_value([formulas[i] for i in index], trace=args.trace), scale=1.0,
                                   recompute=True, margin=margin)
         plans = planner.plan(starts, None if margin is None else guide, seed=11)
         rolled = mp.execute(planner.maze, plans, stride=planner.stride)

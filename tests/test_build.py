@@ -55,11 +55,11 @@ def test_a_methods_guidance_follows_only_the_settings_it_uses():
     assert key(laptop, "ltldog_s") != key(louder, "ltldog_s")
     assert key(laptop, "ltldog_s_recompute") == key(louder, "ltldog_s_recompute")
     assert key(laptop, "ltldog_r") == key(louder, "ltldog_r")
-    wider = laptop.override(posterior={"path_margin": 0.2})
+    wider = laptop.override(posterior={"trace_margin": 0.2})
     assert key(laptop, "ltldog_s_path") != key(wider, "ltldog_s_path")
     assert key(laptop, "ltldog_s_recompute") == key(wider, "ltldog_s_recompute")
-    path = guidance("ltldog_s_path", laptop, task)
-    assert path.path and path.margin == laptop.posterior.path_margin and path.recompute
+    path = guidance("ltldog_s_tracked", laptop, task)
+    assert path.trace == "tracked" and path.margin == laptop.posterior.trace_margin and path.recompute
 
 
 def test_a_damaged_artifact_counts_as_missing(tmp_path, monkeypatch):

@@ -138,6 +138,21 @@ def test_the_path_value_judges_what_the_knots_skip():
     planner = tiny_planner()
     planner, strided = (Planner(planner.diffusion, wide, UMAZE, planner.sampling, stride=s) for s in (1, 4))
     avoid = [parse("G !p0")]
-    assert strided.formula_value(avoid)(x0) > 0 > strided.formula_value(avoid, path=True)(x0)
-    assert planner.formula_value(avoid, path=True)(x0) == planner.formula_value(avoid)(x0)  # stride 1: the same
+    assert strided.formula_value(avoid)(x0) > 0 > strided.formula_value(avoid, trace="path")(x0)
+    assert planner.formula_value(avoid, trace="path")(x0) == planner.formula_value(avoid)(x0)  # stride 1: the same
+    with pytest.raises(ValueError, match="trace must be one of"):
+        planner.formula_value(avoid, trace="dense")
     np.testing.assert_allclose(upsample_plans(x0, 4).numpy(), upsample_plans(x0.numpy(), 4))
+
+
+def test_c1s_tracked_path_follows_the_simulator_away_from_walls():
+    """The differentiable C1 model against MuJoCo: C1 tracking a curve along U-Maze's bottom
+    corridor and up its right arm, which it lags by a tenth of a cell and more."""
+    from ltldog.envs.control import c1_tracked, point_mass_model, rollout
+
+    xy = np.concatenate([np.linspace([-1.0, -1.0], [1.0, -1.0], 60), np.linspace([1.0, -1.0], [1.0, 1.0], 61)[1:]])
+    plan = np.concatenate([xy, np.gradient(xy, axis=0) / 0.01], axis=1)  # velocities per 0.01 s step
+    executed = rollout(UMAZE, plan, "C1", steps=len(plan) - 1).states
+    tracked = c1_tracked(torch.as_tensor(plan)[None], point_mass_model("umaze"))[0].numpy()
+    assert np.abs(executed[:, :2] - xy).max() > 0.1  # C1 does not follow the plan exactly ...
+    np.testing.assert_allclose(tracked[:, :2], executed[:, :2], atol=0.03)  # ... and the model knows how not

@@ -12,14 +12,20 @@
   waypoint in order with a PD law, moving on only within `threshold`, then hold the goal.
   The gains default to the tables' (`ltldog.experiments.configs.C2Config`).
 
+- `point_mass_model` and `c1_tracked`: a linear model of the point mass away from walls,
+  fitted on simulated steps, and the states C1 reaches tracking a plan under it,
+  differentiable in the plan (so a guide can judge what C1 will execute).
+
 States are world-frame (x, y, vx, vy); plans are (H, 4) arrays of such states.
 """
 from __future__ import annotations
 
+import functools
 from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
 from .maze2d import Maze
 
@@ -116,6 +122,46 @@ class C2:
 
 
 CONTROLLERS = {"C1": C1, "C2": C2}
+
+
+@functools.lru_cache(maxsize=None)
+def point_mass_model(maze_name: str = "umaze", steps: int = 5000, seed: int = 0) -> np.ndarray:
+    """W (6, 4): next state = [x, y, vx, vy, ax, ay] @ W, the point mass's one-step dynamics
+    (actions clipped to [-1, 1]) by least squares on `steps` simulated steps of random actions
+    (each held 10 steps, a new free-cell start every 50), those 0.15 or more from any wall."""
+    from .maze2d import make
+
+    maze, rng = make(maze_name), np.random.default_rng(seed)
+    env = maze.env()
+    rows, targets = [], []
+    try:
+        env.reset(seed=seed)
+        state = None
+        for t in range(steps):
+            if t % 50 == 0:
+                state = env.set_state(np.r_[maze.d4rl_start(rng)[:2], 0.0, 0.0])["observation"].copy()
+            if t % 10 == 0:
+                action = rng.uniform(-1, 1, 2)
+            nxt = env.step(action)[0]["observation"].copy()
+            if maze.is_free(state[:2], 0.15) and maze.is_free(nxt[:2], 0.15):
+                rows.append(np.r_[state, action])
+                targets.append(nxt)
+            state = nxt
+    finally:
+        env.close()
+    return np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)[0]
+
+
+def c1_tracked(plans: torch.Tensor, model: np.ndarray) -> torch.Tensor:
+    """(B, T, 4) raw-step world plans -> (B, T, 4) the states C1 reaches tracking each from its
+    first state under the linear `model` (`point_mass_model`), differentiable in the plans."""
+    W = torch.as_tensor(model, dtype=plans.dtype, device=plans.device)
+    x, out = plans[:, 0], [plans[:, 0]]
+    for t in range(1, plans.shape[1]):
+        action = ((plans[:, t, :2] - x[:, :2]) + (plans[:, t, 2:4] - x[:, 2:4])).clamp(-1.0, 1.0)
+        x = torch.cat([x, action], -1) @ W
+        out.append(x)
+    return torch.stack(out, 1)
 D4RL_REF_SCORES = {"umaze": (23.85, 161.86), "medium": (13.13, 277.39), "large": (6.7, 273.99)}
 
 

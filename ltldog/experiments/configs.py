@@ -103,14 +103,15 @@ class SamplingConfig:
 class PosteriorConfig:
     """LTLDoG-S (the authors': scale 10, 10 repeats, t_stopgrad 2; reference §5). The
     project's variant recomputes the gradient per repeat and has its own scale, chosen on
-    formulas outside the evaluation set (benchmarks/guidance_sweep.py). The path variant
-    (`ltldog_s_path`) guides until the planned path's value exceeds `path_margin` (world units),
-    chosen the same way (benchmarks/guide_margin.py --path --tuning)."""
+    formulas outside the evaluation set (benchmarks/guidance_sweep.py). The variants
+    that judge the plan's path or its tracked execution (`ltldog_s_path`, `ltldog_s_tracked`)
+    guide until the value exceeds `trace_margin` (world units), chosen the same way
+    (benchmarks/guide_margin.py --trace path --tuning)."""
     scale: float = 10.0
     n_guide_steps: int = 10
     t_stopgrad: int = 2
     scale_recompute: float = 1.0
-    path_margin: float = 0.05
+    trace_margin: float = 0.05
 
 
 @dataclass(frozen=True)

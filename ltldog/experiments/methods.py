@@ -34,7 +34,7 @@ class Method:
     pool: str | None = None  # LTLDoG-R: the value net's pooling; None: the profile's
     graph_form: str | None = None  # LTLDoG-R: the form formulas reach the encoder in; None: the profile's
     replan: bool = False  # executed closed loop, replanning with the progressed formula (profile.replan)
-    path: bool = False  # LTLDoG-S on the planned path's value (knots interpolated) to posterior.path_margin (the project's)
+    trace: str = "knots"  # LTLDoG-S: what the value reads (Planner.formula_value); past knots, to posterior.trace_margin
 
 
 METHODS = {m.name: m for m in (
@@ -51,8 +51,10 @@ METHODS = {m.name: m for m in (
     Method("ltldog_s_replan", "posterior", recompute=True, replan=True),  # closed loop (not in the paper)
     Method("ltldog_r_replan", "regressor", replan=True),
     Method("ltldog_r_until_form", "regressor", graph_form="until"),  # formulas encoded in Until (not in the paper)
-    Method("ltldog_s_path", "posterior", recompute=True, path=True),  # guides what C1 tracks (not in the paper)
-    Method("ltldog_s_path_replan", "posterior", recompute=True, path=True, replan=True),
+    Method("ltldog_s_path", "posterior", recompute=True, trace="path"),  # the path C1 is given (not in the paper)
+    Method("ltldog_s_tracked", "posterior", recompute=True, trace="tracked"),  # what C1 will execute (not in the paper)
+    Method("ltldog_s_path_replan", "posterior", recompute=True, trace="path", replan=True),
+    Method("ltldog_s_tracked_replan", "posterior", recompute=True, trace="tracked", replan=True),
 )}
 
 
@@ -64,7 +66,7 @@ class PosteriorGuidance:
     recompute: bool
     semantics: str
     refine: bool
-    path: bool = field(default=False, metadata={"key": "unless_default"})
+    trace: str = field(default="knots", metadata={"key": "unless_default"})
     margin: float = field(default=0.0, metadata={"key": "unless_default"})
 
 
@@ -98,7 +100,8 @@ def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidan
     if m.guide == "posterior":
         p = profile.posterior
         return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
-                                 m.recompute, m.semantics, m.refine, m.path, p.path_margin if m.path else 0.0)
+                                 m.recompute, m.semantics, m.refine, m.trace,
+                                 0.0 if m.trace == "knots" else p.trace_margin)
     spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool, graph_form=m.graph_form)
     return LearnedGuidance(profile.learned, spec)
 
@@ -121,7 +124,7 @@ def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formu
 def posterior_guides(planner: Planner, formulas: Sequence[Formula], settings: PosteriorGuidance) -> GuideFactory:
     """LTLDoG-S guides for per-row formulas."""
     def make(index: np.ndarray) -> PosteriorGuide:
-        value = planner.formula_value([formulas[i] for i in index], semantics=settings.semantics, path=settings.path)
+        value = planner.formula_value([formulas[i] for i in index], semantics=settings.semantics, trace=settings.trace)
         return PosteriorGuide(value, scale=settings.scale, n_guide_steps=settings.n_guide_steps,
                               t_stopgrad=settings.t_stopgrad, recompute=settings.recompute, margin=settings.margin)
     return make

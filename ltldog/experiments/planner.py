@@ -20,6 +20,7 @@ import torch
 from .. import __version__
 from ..data.windows import ACTION_DIM, OBS_DIM, TRANSITION_DIM, Normalizer, WindowDataset
 from ..envs import maze2d
+from ..envs.control import c1_tracked, point_mass_model
 from ..envs.maze2d import Maze
 from ..guidance import Guide, sample
 from ..integrity import usable, verified_file
@@ -36,6 +37,7 @@ from .maze_planning import upsample_plans
 from .profiles import Profile
 from .train import diffusion_loss, seeded, shorter_run, train, window_batches
 
+TRACES = ("knots", "path", "tracked")
 GuideFactory = Callable[[np.ndarray], Guide]  # batch rows -> the guide of those rows
 RefinerFactory = Callable[[np.ndarray], Callable[[torch.Tensor, Cond], torch.Tensor]]
 
@@ -114,6 +116,17 @@ class Planner:
             x = x[..., : self.goal_knot + 1, :]
         return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
 
+    def trace(self, x: torch.Tensor, kind: str = "knots") -> torch.Tensor:
+        """(B, H, 6) normalised plans -> (B, T, 2) world xy of their trace `kind` (`formula_value`)."""
+        if kind == "knots" or self.stride == 1 and kind == "path":
+            return self.positions(x)
+        if kind == "path":
+            return upsample_plans(self.positions(x), self.stride)
+        if self.goal_knot is not None:
+            x = x[..., : self.goal_knot + 1, :]
+        states = self.normalizer["observation"].unnormalize(x[..., self.normalizer.fields["observation"]])
+        return c1_tracked(upsample_plans(states, self.stride), point_mass_model(self.maze.name))[..., :2]
+
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of
         `world` up to the actions, which no controller reads)."""
@@ -127,20 +140,22 @@ class Planner:
         return self.normalizer.unnormalize(x.detach().cpu().numpy())[..., self.normalizer.fields["observation"]]
 
     def formula_value(self, formulas: Formula | Sequence[Formula], *, temperature: float = 1e-3,
-                      semantics: str = "ltlf", path: bool = False):
-        """`value(x0, rows=None)`: x0 (n, H, 6) normalised -> (n,) soft formula value of the planned
-        positions; `rows` picks each row's formula when `formulas` has one per batch element.
-        `path`: of the planned path instead of its knots (the knots interpolated to every raw
-        step, `maze_planning.upsample_plans`: what controller C1 tracks; the same at stride 1)."""
+                      semantics: str = "ltlf", trace: str = "knots"):
+        """`value(x0, rows=None)`: x0 (n, H, 6) normalised -> (n,) soft formula value of the plan's
+        `trace`; `rows` picks each row's formula when `formulas` has one per batch element.
+        Traces (`TRACES`): "knots", the planned positions; "path", the knots interpolated to every
+        raw step (`maze_planning.upsample_plans`, what controller C1 is given; the same as the
+        knots at stride 1); "tracked", the positions C1 reaches tracking that path under a
+        linear point-mass model (`control.c1_tracked`)."""
+        if trace not in TRACES:
+            raise ValueError(f"trace must be one of {TRACES}, got {trace!r}")
         props = list(self.maze.regions)
         per_row = not isinstance(formulas, Formula)
 
         def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
             chosen = [formulas[i] for i in rows.tolist()] if per_row and rows is not None else formulas
-            xy = self.positions(x0)
-            if path and self.stride > 1:
-                xy = upsample_plans(xy, self.stride)
-            return evaluate(chosen, self.maze.label(xy), props, temperature=temperature, semantics=semantics)
+            return evaluate(chosen, self.maze.label(self.trace(x0, trace)), props, temperature=temperature,
+                            semantics=semantics)
 
         return value
 

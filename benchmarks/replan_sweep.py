@@ -1,7 +1,7 @@
 """Closed-loop LTL execution against the open-loop plan: rollout satisfaction (exact LTLf),
 reward and planning cost per episode, over replan periods, warm-start depths and horizon policies.
 
-    python benchmarks/replan_sweep.py MAZE [--planner F=V ...] [--train F=V ...] [--steps N]
+    python benchmarks/replan_sweep.py MAZE [--planner F=V ...] [--train F=V ...] [--steps N] [--posterior F=V ...]
         [--method ltldog_s_recompute] [--formulas 40] [--periods 32 64 128] [--depths 0.25 0.5 1] [--horizons fixed remaining]
 
 The planner is the laptop (`--profile`) profile's with the named fields changed (and `--steps` training steps
@@ -43,6 +43,7 @@ def main() -> None:
     ap.add_argument("--planner", nargs="*", default=[])
     ap.add_argument("--train", nargs="*", default=[])
     ap.add_argument("--steps", type=int, default=None)
+    ap.add_argument("--posterior", nargs="*", default=[], help="LTLDoG-S fields, e.g. scale_recompute=2")
     ap.add_argument("--method", default="ltldog_s_recompute")
     ap.add_argument("--formulas", type=int, default=40)
     ap.add_argument("--periods", type=int, nargs="+", default=[32, 64, 128])
@@ -53,13 +54,14 @@ def main() -> None:
     train = fields(args.train)
     if args.steps:
         train["steps"] = {**laptop.planner_train.steps, args.maze: args.steps}
-    profile = laptop.override(planner=fields(args.planner), planner_train=train)
+    profile = laptop.override(planner=fields(args.planner), planner_train=train, posterior=fields(args.posterior))
     planner = ensure_planner(profile, args.maze, progress=False)
     sets = evaluation_formulas(profile, planner.maze)
     settings = guidance(args.method, profile, Task(args.maze, "ltl", tuple(sets["train"])))
     guides = lambda now, fs: method_guides(settings, now, fs, progress=False)[0]  # noqa: E731
     props = list(planner.maze.regions)
-    print(f"{args.maze}, {args.method}, planner {fields(args.planner)} {train}, {torch.get_num_threads()} threads\n")
+    print(f"{args.maze}, {args.method}, planner {fields(args.planner)} {train}, posterior {fields(args.posterior)}, "
+          f"{torch.get_num_threads()} threads\n")
     print("| formulas | execution | rollout sat % [95%] | goal at end % [95%] | reward | evaluations / episode | "
           "planning s / episode | cost vs open loop |\n|---|---|---|---|---|---|---|---|")
     for set_name in ("train", "test"):

@@ -154,3 +154,20 @@ def test_rounded_arrival_replans_every_period_near_the_first_plans_arrival():
     lengths = {t: _horizon(planner, "arrival_rounded", 300, t) for t in range(0, 300, 32)}
     # arrival at 240 (first plan): rounded up while that ends by step 300, else none fits
     assert lengths == {0: 16, 32: 16, 64: 12, 96: 12, 128: 8, 160: 8, 192: None, 224: None, 256: None, 288: None}
+
+
+@pytest.mark.parametrize("method", ["ltldog_s_path", "ltldog_s_tracked"])
+def test_the_trace_methods_guide_by_the_value_of_their_trace(planner, method):
+    """Their guides read the plan's path or C1's tracked execution of it (not the knots), to
+    the profile's margin, and plan through the same loop."""
+    starts = mp.random_starts(planner.maze, 4, seed=3)
+    formulas = [parse("F p0"), parse("!p1 U p0"), parse("G !p2"), parse("F p3")]
+    settings = guidance(method, SMOKE, None)
+    guide = method_guides(settings, planner, formulas, progress=False)[0](np.arange(4))
+    assert settings.trace == method.split("_")[-1] and guide.margin == SMOKE.posterior.trace_margin > 0
+    x0 = planner.normalised(planner.plan(starts, seed=5))
+    rows = torch.arange(4)
+    own = [planner.formula_value(f, trace=settings.trace)(x0[i:i + 1]) for i, f in enumerate(formulas)]
+    torch.testing.assert_close(guide.value_fn(x0, rows), torch.cat(own))
+    assert not torch.equal(guide.value_fn(x0, rows), planner.formula_value(formulas)(x0, rows))
+    assert np.isfinite(planner.plan(starts, lambda index: guide, seed=5)).all()

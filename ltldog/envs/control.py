@@ -162,6 +162,8 @@ def c1_tracked(plans: torch.Tensor, model: np.ndarray) -> torch.Tensor:
         x = torch.cat([x, action], -1) @ W
         out.append(x)
     return torch.stack(out, 1)
+
+
 D4RL_REF_SCORES = {"umaze": (23.85, 161.86), "medium": (13.13, 277.39), "large": (6.7, 273.99)}
 
 

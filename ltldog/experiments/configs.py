@@ -213,9 +213,9 @@ class ReplanConfig:
     instead, so the goal is due before the episode ends; for a planner trained on several
     lengths, `PlannerConfig.goal_knots="lengths"`), "arrival" (the goal due when the first plan
     had it: a replan plans exactly the steps left when that is a length the U-Net takes, else
-    the current plan goes on; for such a planner too), "arrival_rounded" (a replan every period,
-the plan length nearest after that arrival time that the U-Net takes) or "fixed" (the whole horizon ahead at
-    every replan)."""
+    the current plan goes on; for such a planner too), "arrival_rounded" (a replan every
+    period, the plan length the U-Net takes nearest after that arrival time) or "fixed" (the
+    whole horizon ahead at every replan)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"

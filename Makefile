@@ -16,7 +16,7 @@ TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
 help:
 	@echo "make test    set up .venv (first time) and run the test suite"
 	@echo "make table3  reproduce Table III (Maze2d, LTL formulas); laptop profile: hours cold on 2 cores (README),"
-	@echo "             PROFILE=smoke: a 2-minute pipeline check; SHARDS=n -jn: n processes; POOLING_ABLATION=1: + mean-pooled LTLDoG-R"
+	@echo "             PROFILE=smoke: a 2-minute pipeline check; SHARDS=n -jn: n processes; POOLING_ABLATION=1: + mean-pooled LTLDoG-R; CLOSED_LOOP=1: + closed loop"
 	@echo "make bench   time the LTLf evaluator and checker (benchmarks/bench_ltl.py)"
 	@echo "make bench-data  time Maze2d data generation at paper sizes (benchmarks/bench_data.py)"
 	@echo "make lab     open the repository in JupyterLab"
@@ -113,12 +113,15 @@ results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb: | artifacts-table
 
 # Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in
 # parallel (each caches its trials), then the table notebook merges them.
-# POOLING_ABLATION=1 adds LTLDoG-R with a mean-pooled value net (three more value models).
+# POOLING_ABLATION=1 adds LTLDoG-R with a mean-pooled value net (three more value models);
+# CLOSED_LOOP=1 adds the tracked LTLDoG-S rows, open and closed loop, on U-Maze.
 SHARDS ?= 1
 POOLING_ABLATION ?= 0
 ABLATION_PARAMS := $(if $(filter 1,$(POOLING_ABLATION)),-p pooling_ablation True)
 EXTRA_JOBS_table3 := $(if $(filter 1,$(POOLING_ABLATION)),table3-pooling)
-PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS) $(ABLATION_PARAMS)
+CLOSED_LOOP ?= 0
+CLOSED_LOOP_PARAMS := $(if $(filter 1,$(CLOSED_LOOP)),-p closed_loop True)
+PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS) $(ABLATION_PARAMS) $(CLOSED_LOOP_PARAMS)
 SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$(($(SHARDS) - 1))),results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_$(k)of$(SHARDS).ipynb))
 
 results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_%of$(SHARDS).ipynb: build/table3_maze2d_ltl.ipynb $(PACKAGE) | artifacts-table3

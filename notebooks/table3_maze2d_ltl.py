@@ -32,6 +32,8 @@ device = "cpu"  # where plans are sampled, e.g. "cuda"
 mazes = ["umaze", "medium", "large"]
 methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
 pooling_ablation = False  # True: add LTLDoG-R with a mean-pooled value net (`make table3 POOLING_ABLATION=1`)
+closed_loop = False  # True: add LTLDoG-S on C1's tracked execution, open and closed loop (`make table3 CLOSED_LOOP=1`)
+closed_loop_mazes = ["umaze"]  # where (they replan with a planner trained on several plan lengths)
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
 n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k
@@ -65,7 +67,9 @@ if pooling_ablation and "ltldog_r_meanpool" not in methods:
 
 # %%
 shards = range(n_shards) if shard is None else [shard]
-trials = pd.concat([maze_trials(run, name, methods, n_trials=n_trials, shard=(k, n_shards))
+closed_loop_methods = ["ltldog_s_tracked", "ltldog_s_tracked_replan"] if closed_loop else []
+trials = pd.concat([maze_trials(run, name, methods + (closed_loop_methods if name in closed_loop_mazes else []),
+                                n_trials=n_trials, shard=(k, n_shards))
                     for name in mazes for k in shards], ignore_index=True)
 result = table(trials)
 RESULTS.mkdir(exist_ok=True)
@@ -92,7 +96,8 @@ compare(result, "III", metrics={"planning_sat": "planning_sat_dtl", "rollout_sat
 fig, axes = plt.subplots(1, len(mazes), figsize=(5 * len(mazes), 3.6), squeeze=False)
 for ax, name in zip(axes[0], mazes):
     part = result[(result.env == name) & result.metric.isin(["planning_sat", "rollout_sat", "wall_cross"])]
-    part.pivot_table(index="method", columns=["formulas", "metric"], values="mean").reindex(methods).plot.bar(
+    part.pivot_table(index="method", columns=["formulas", "metric"], values="mean").reindex(
+        [m for m in methods + closed_loop_methods if m in set(part.method)]).plot.bar(
         ax=ax, legend=ax is axes[0][-1], rot=0)
     ax.set_title(f"{name} ({profile})")
     ax.set_ylabel("% of trials")
@@ -117,6 +122,12 @@ cells(result[result.metric.isin(["planning_sat", "planning_sat_dtl", "wall_cross
 # satisfaction it buys does not survive the rollout. LTLDoG-R's value net pools its trajectory
 # features by mean and max (the profile's `value.pool`; the authors flatten the last feature
 # map); `pooling_ablation=True` (`make table3 POOLING_ABLATION=1`) adds the mean-pooled net.
+# `closed_loop=True` (`make table3 CLOSED_LOOP=1`, not in the paper) adds LTLDoG-S guiding what
+# C1 will execute (`ltldog_s_tracked`: the plan's path rolled through a fitted point-mass model
+# of C1's tracking) open loop, and the same closed loop (`ltldog_s_tracked_replan`: replanned at
+# the first plan's arrival time with the formula that remains, by the profile's `replan`
+# planner); their planning satisfaction reads the knots as every row's does, and their
+# rollouts are what they are for (docs/closed-loop.md).
 # The causes of the remaining gaps, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (docs/planner.md), so

@@ -114,7 +114,7 @@ def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, m
 
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={"period": 160})
-    monkeypatch.setattr(Run, "planner", lambda self, maze_name: planner)
+    monkeypatch.setattr(Run, "planner", lambda self, maze_name, goal_knots=None: planner)
     rows = maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_recompute", "ltldog_s_replan"],
                        formula_sets=("train",), n_trials=1)
     by = rows.groupby("method")
@@ -171,3 +171,21 @@ def test_the_trace_methods_guide_by_the_value_of_their_trace(planner, method):
     torch.testing.assert_close(guide.value_fn(x0, rows), torch.cat(own))
     assert not torch.equal(guide.value_fn(x0, rows), planner.formula_value(formulas)(x0, rows))
     assert np.isfinite(planner.plan(starts, lambda index: guide, seed=5)).all()
+
+
+def test_closed_loop_rows_plan_with_the_replan_sections_planner(tmp_path, monkeypatch):
+    from ltldog.experiments.configs import FormulaSetConfig
+    from ltldog.experiments.ltl_table import maze_trials, replanning_planner
+    from ltldog.experiments.run import Run
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)},
+                             replan={"goal_knots": "lengths", "horizon": "arrival"})
+    run = Run(profile, progress=False)
+    goal_knots = lambda p: p.identity["planner"].get("goal_knots", "last")  # noqa: E731 (left out at its default)
+    assert goal_knots(replanning_planner(run, "umaze")) == "lengths" and goal_knots(run.planner("umaze")) == "last"
+    plain = Run(SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}))
+    assert replanning_planner(plain, "umaze") is plain.planner("umaze")
+    rows = maze_trials(run, "umaze", ["ltldog_s_tracked", "ltldog_s_tracked_replan"], formula_sets=("train",),
+                       n_trials=1)
+    assert set(rows.method) == {"ltldog_s_tracked", "ltldog_s_tracked_replan"} and rows.rollout_sat.notna().all()

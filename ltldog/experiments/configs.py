@@ -215,10 +215,13 @@ class ReplanConfig:
     had it: a replan plans exactly the steps left when that is a length the U-Net takes, else
     the current plan goes on; for such a planner too), "arrival_rounded" (a replan every
     period, the plan length the U-Net takes nearest after that arrival time) or "fixed" (the
-    whole horizon ahead at every replan)."""
+    whole horizon ahead at every replan). `goal_knots`: the planner the closed loop plans with,
+    the profile's with `PlannerConfig.goal_knots` set to this ("lengths": trained on several
+    plan lengths, so that every replan's length is in distribution)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"
+    goal_knots: str = field(default="last", metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
         if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in HORIZON_POLICIES:

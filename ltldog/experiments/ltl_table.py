@@ -21,6 +21,7 @@ from . import maze_planning as mp
 from . import seeds
 from .configs import artifact_key
 from .methods import get_method, guidance, method_guides
+from .planner import Planner
 from .profiles import Profile
 from .run import Run
 from .replan import EvaluationCounter, replan_episodes
@@ -71,7 +72,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     `trials.trial_metrics`, for every method and formula set. Plans are sampled on the run's
     device; it is not part of the cache key. The formula sets are the profile's ("train",
     "test"), or `sets` {name: formulas} with `task` the value models' training task (default:
-    the profile's training formulas)."""
+    the profile's training formulas). Closed-loop methods plan with `replanning_planner`."""
     k, n_shards = shard
     if not 0 <= k < n_shards:
         raise ValueError(f"shard must be (k, n) with 0 <= k < n, got {shard}")
@@ -83,11 +84,13 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     task = task or Task(maze_name, "ltl", tuple(profile_sets["train"]))  # = ltl_task, without drawing the sets again
     formula_sets = list(formula_sets or sets)
     frames = []
+    open_loop_planner = planner
     for method in methods:
         settings = guidance(method, profile, task, run.seed)
         closed_loop = get_method(method).replan
         if closed_loop and controller != "C1":
             raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
+        planner = replanning_planner(run, maze_name) if closed_loop else open_loop_planner
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=planner.identity, sampling=profile.sampling,
                                guidance=settings, set=set_name,
@@ -101,7 +104,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
             stream = ("ltl", maze_name, set_name, k)
 
             def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream,
-                     closed_loop=closed_loop):
+                     closed_loop=closed_loop, planner=planner):
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts_seed = seeds.stream(run.seed, "starts", *stream)
                 noise_seed = seeds.stream(run.seed, "noise", *stream)
@@ -126,6 +129,12 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
                                         rebuild=f"rerun the notebook that asked for it (e.g. make table3 "
                                                 f"PROFILE={profile.name}); its trials are recomputed"))
     return pd.concat(frames, ignore_index=True)
+
+
+def replanning_planner(run: Run, maze_name: str) -> Planner:
+    """The planner closed-loop methods plan with: the run's, with `replan.goal_knots`."""
+    goal_knots = run.profile.replan.goal_knots
+    return run.planner(maze_name, None if goal_knots == run.profile.planner.goal_knots else goal_knots)
 
 
 def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool) -> dict:

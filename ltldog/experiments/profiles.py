@@ -133,6 +133,9 @@ def _laptop() -> Profile:
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),
         evaluation=EvalConfig(trials=2, avoid_groups=2),  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
+        # Closed loop: replans at the first plan's arrival time, by a planner trained on several
+        # plan lengths (docs/closed-loop.md).
+        replan=ReplanConfig(horizon="arrival", goal_knots="lengths"),
         # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the shipped
         # trimmed set (the base set plus the augmented copies' expert parts: it scores higher
         # than the base set, which scores higher than the augmented set, at this length), H192

@@ -18,8 +18,11 @@ class Run:
     progress: bool = False
     _planners: dict = field(default_factory=dict, repr=False)
 
-    def planner(self, maze_name: str) -> Planner:
-        if maze_name not in self._planners:
-            self._planners[maze_name] = ensure_planner(self.profile, maze_name, self.seed, device=self.device,
-                                                       progress=self.progress)
-        return self._planners[maze_name]
+    def planner(self, maze_name: str, goal_knots: str | None = None) -> Planner:
+        """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given)."""
+        key = (maze_name, goal_knots)
+        if key not in self._planners:
+            profile = self.profile if goal_knots is None else self.profile.override(planner={"goal_knots": goal_knots})
+            self._planners[key] = ensure_planner(profile, maze_name, self.seed, device=self.device,
+                                                 progress=self.progress)
+        return self._planners[key]

@@ -84,15 +84,14 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
     task = task or Task(maze_name, "ltl", tuple(profile_sets["train"]))  # = ltl_task, without drawing the sets again
     formula_sets = list(formula_sets or sets)
     frames = []
-    open_loop_planner = planner
     for method in methods:
         settings = guidance(method, profile, task, run.seed)
         closed_loop = get_method(method).replan
         if closed_loop and controller != "C1":
             raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
-        planner = replanning_planner(run, maze_name) if closed_loop else open_loop_planner
+        plans_with = replanning_planner(run, maze_name) if closed_loop else planner
         for set_name in formula_sets:
-            key = artifact_key("maze-trials", method=method, planner=planner.identity, sampling=profile.sampling,
+            key = artifact_key("maze-trials", method=method, planner=plans_with.identity, sampling=profile.sampling,
                                guidance=settings, set=set_name,
                                **({"formulas": [str(f) for f in sets[set_name]]} if custom
                                   else {"formula_set": profile.evaluation.formula_set}),
@@ -104,7 +103,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
             stream = ("ltl", maze_name, set_name, k)
 
             def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream,
-                     closed_loop=closed_loop, planner=planner):
+                     closed_loop=closed_loop, planner=plans_with):
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts_seed = seeds.stream(run.seed, "starts", *stream)
                 noise_seed = seeds.stream(run.seed, "noise", *stream)
@@ -133,8 +132,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
 
 def replanning_planner(run: Run, maze_name: str) -> Planner:
     """The planner closed-loop methods plan with: the run's, with `replan.goal_knots`."""
-    goal_knots = run.profile.replan.goal_knots
-    return run.planner(maze_name, None if goal_knots == run.profile.planner.goal_knots else goal_knots)
+    return run.planner(maze_name, run.profile.replan.goal_knots)
 
 
 def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool) -> dict:

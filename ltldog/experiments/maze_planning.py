@@ -17,9 +17,7 @@ def dense_path(plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:
     `spacing` apart, the knots included."""
     xy = plans[..., :2]
     seg = np.linalg.norm(np.diff(xy, axis=1), axis=-1).max()
-    frac = np.linspace(0, 1, max(1, int(np.ceil(seg / spacing))), endpoint=False)
-    dense = xy[:, :-1, None] + frac[None, None, :, None] * np.diff(xy, axis=1)[:, :, None]
-    return np.concatenate([dense.reshape(len(xy), -1, 2), xy[:, -1:]], axis=1)
+    return upsample_plans(xy, max(1, int(np.ceil(seg / spacing))))
 
 
 def crosses_wall(maze: Maze, plans: np.ndarray, spacing: float = 0.05) -> np.ndarray:

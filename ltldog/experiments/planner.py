@@ -112,20 +112,23 @@ class Planner:
     def positions(self, x: torch.Tensor) -> torch.Tensor:
         """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser);
         with the goal pinned inside the plan, only the knots up to it."""
+        return self._world(x, "position")
+
+    def _world(self, x: torch.Tensor, name: str) -> torch.Tensor:
+        """Field `name` of (B, H, 6) normalised plans in world units, differentiable (clipped as
+        Diffuser); with the goal pinned inside the plan, only the knots up to it."""
         if self.goal_knot is not None:
             x = x[..., : self.goal_knot + 1, :]
-        return self.normalizer["position"].unnormalize(x[..., self.normalizer.fields["position"]])
+        return self.normalizer[name].unnormalize(x[..., self.normalizer.fields[name]])
 
     def trace(self, x: torch.Tensor, kind: str = "knots") -> torch.Tensor:
         """(B, H, 6) normalised plans -> (B, T, 2) world xy of their trace `kind` (`formula_value`)."""
-        if kind == "knots" or self.stride == 1 and kind == "path":
+        if kind == "knots":
             return self.positions(x)
         if kind == "path":
             return upsample_plans(self.positions(x), self.stride)
-        if self.goal_knot is not None:
-            x = x[..., : self.goal_knot + 1, :]
-        states = self.normalizer["observation"].unnormalize(x[..., self.normalizer.fields["observation"]])
-        return c1_tracked(upsample_plans(states, self.stride), point_mass_model(self.maze.name))[..., :2]
+        states = upsample_plans(self._world(x, "observation"), self.stride)
+        return c1_tracked(states, point_mass_model(self.maze.name))[..., :2]
 
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of

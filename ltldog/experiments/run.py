@@ -20,6 +20,8 @@ class Run:
 
     def planner(self, maze_name: str, goal_knots: str | None = None) -> Planner:
         """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given)."""
+        if goal_knots == self.profile.planner.goal_knots:
+            goal_knots = None  # the profile's own planner, loaded once
         key = (maze_name, goal_knots)
         if key not in self._planners:
             profile = self.profile if goal_knots is None else self.profile.override(planner={"goal_knots": goal_knots})

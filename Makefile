@@ -7,9 +7,9 @@ STAMP := $(VENV)/.installed
 
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
-TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -29,6 +29,7 @@ help:
 	@echo "make table6  Table VI (U-Maze: classifier guidance against LTLDoG-R)"
 	@echo "make table-generalisation  LTLDoG-R on formula shapes it never saw (U-Maze; not in the paper)"
 	@echo "make fig-maze2d-avoidance  plans of the four methods around the blocks"
+	@echo "make table5  the rooms study in simulation (a lab and an office: goal and LTLf; Table V and its appendix table)"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
@@ -155,6 +156,10 @@ fig-maze2d-avoidance: results/notebooks/fig_maze2d_avoidance_$(PROFILE).ipynb
 
 table-generalisation: results/notebooks/table_generalisation_$(PROFILE).ipynb
 
+# The rooms: the two planners are trained first, one per one-thread process.
+results/notebooks/table5_rooms_$(PROFILE).ipynb: | artifacts-table5
+table5: results/notebooks/table5_rooms_$(PROFILE).ipynb
+
 # One HTML page of PROFILE's executed notebooks, figures embedded (results/report.html for laptop).
 REPORT := results/report$(if $(filter-out laptop,$(PROFILE)),_$(PROFILE)).html
 report: $(STAMP)
@@ -166,9 +171,9 @@ readme: $(STAMP)
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
 clean-venv:
 	rm -rf $(VENV)

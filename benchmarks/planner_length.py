@@ -1,7 +1,7 @@
 """How long a planner configuration must train to keep to the corridors: unguided plans from 100
 random starts (goal reached, wall crossed, 95% Wilson intervals) against wall-clock training time.
 
-    python benchmarks/planner_length.py MAZE [--planner F=V ...] [--train F=V ...]
+    python benchmarks/planner_length.py MAZE|ROOM [--planner F=V ...] [--train F=V ...]
         [--every 1000] [--minutes 30] [--starts 100] [--shelve]
     e.g. ... large --planner stride=16 --train batch_size=256 bf16=0
 
@@ -29,6 +29,7 @@ from ltldog.experiments import shipped
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.planner import ensure_planner, planner_folder, planner_identity
 from ltldog.experiments.profiles import get_profile, parse_fields
+from ltldog.experiments.rooms import ROOMS, room_profile
 
 
 def main() -> None:
@@ -41,7 +42,10 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=100)
     ap.add_argument("--shelve", action="store_true", help="keep each length's EMA weights on benchmarks/state")
     args = ap.parse_args()
-    base = get_profile("laptop").override(planner=parse_fields(args.planner), planner_train=parse_fields(args.train))
+    base = get_profile("laptop")
+    if args.maze in ROOMS:  # a room's data, horizon and length (ltldog.experiments.rooms)
+        base = room_profile(base, args.maze)
+    base = base.override(planner=parse_fields(args.planner), planner_train=parse_fields(args.train))
     print(f"{args.maze}: planner {parse_fields(args.planner)}, training {parse_fields(args.train)}, "
           f"{torch.get_num_threads()} torch threads\n")
     print("| steps | training minutes (cumulative) | windows seen | last-50 loss | held-out loss | "

@@ -93,6 +93,20 @@ def generate(maze: Maze, n_steps: int, seed: int, *, noise: float = 0.0,
     return Stream(observations, actions, goals, timeouts, rate)
 
 
+def concat_streams(parts: list[Stream]) -> Stream:
+    """Separate streams as one: each but the last loses its final observation, so its last
+    action is followed by the next stream's first state (a jump, at which `timeouts` is set
+    and `data.windows.goal_region_paths` cuts, so no window spans two streams)."""
+    if len(parts) == 1:
+        return parts[0]
+    obs = [p.observations[:-1] for p in parts[:-1]] + [parts[-1].observations]
+    timeouts = [p.timeouts.copy() for p in parts]
+    for t in timeouts[:-1]:
+        t[-1] = True
+    return Stream(np.concatenate(obs), np.concatenate([p.actions for p in parts]),
+                  np.concatenate([p.goals for p in parts]), np.concatenate(timeouts))
+
+
 def save_minari(stream: Stream, maze: Maze, dataset_id: str, *, seed: int | None = None):
     """Write `stream` as a Minari dataset (one episode per goal), replacing an older one,
     under MINARI_DATASETS_PATH if set, else `<artifacts>/minari` (never `~/.minari` unasked)."""

@@ -82,10 +82,16 @@ class Normalizer:
                    {k: slice(*v) for k, v in d.get("fields", {}).items()})
 
 
+STREAM_JUMP = 0.5  # a step moving the point farther than this (world units) joins two streams
+
+
 def goal_region_paths(stream: Stream, maze: Maze) -> list[slice]:
-    """Step slices ending where the agent leaves D4RL's goal region (`maze2d_set_terminals`)."""
-    inside = np.linalg.norm(stream.observations[:-1, :2] - maze.goal_xy, axis=1) <= D4RL_SUCCESS_RADIUS
-    leaves = np.flatnonzero(inside[:-1] & ~inside[1:]) + 1
+    """Step slices ending where the agent leaves D4RL's goal region (`maze2d_set_terminals`)
+    or where one stream ends and the next begins (`maze2d.concat_streams`)."""
+    xy = stream.observations[:-1, :2]
+    inside = np.linalg.norm(xy - maze.goal_xy, axis=1) <= D4RL_SUCCESS_RADIUS
+    jumps = np.linalg.norm(np.diff(xy, axis=0), axis=1) > STREAM_JUMP
+    leaves = np.flatnonzero((inside[:-1] & ~inside[1:]) | jumps) + 1
     bounds = np.r_[0, leaves, len(stream)]
     return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 

@@ -176,11 +176,14 @@ class Rollout:
     rewards: np.ndarray
     labels: np.ndarray
     total_reward: float
-    score: float  # D4RL normalised score x 100
+    score: float  # D4RL normalised score x 100 (NaN in a maze D4RL has none for: the rooms)
 
 
 def normalized_score(maze: Maze, total_reward: float) -> float:
-    """D4RL's normalised score (x 100) from the registered reference returns."""
+    """D4RL's normalised score (x 100) from the registered reference returns (NaN where D4RL
+    registers none, e.g. the rooms)."""
+    if maze.name not in D4RL_REF_SCORES:
+        return float("nan")
     lo, hi = D4RL_REF_SCORES[maze.name]
     return 100.0 * (total_reward - lo) / (hi - lo)
 

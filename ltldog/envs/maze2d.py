@@ -74,6 +74,15 @@ class Maze:
     max_episode_steps: int
     regions: Mapping[str, Square] = field(repr=False)
     avoid_regions: Mapping[str, Square] = field(repr=False)
+    custom_map: bool = False  # gymnasium-robotics builds `map` (not env_id's own layout): the rooms
+    starts_clear_of_regions: bool = False  # random starts are drawn outside every region (the rooms)
+
+    def with_goal(self, cell: tuple[int, int]) -> "Maze":
+        """The same maze with its goal at free cell `cell` (D4RL's 0.2 offset kept)."""
+        i, j = (int(v) for v in cell)
+        if not (0 <= i < self.rows and 0 <= j < self.cols) or self.map[i, j] != 0:
+            raise ValueError(f"goal cell {cell} of maze {self.name!r} is not a free cell")
+        return replace(self, goal_cell=(i, j))
 
     @property
     def rows(self) -> int:
@@ -174,6 +183,8 @@ class Maze:
             import gymnasium_robotics  # registers PointMaze_* (imported here: it is slow)
 
         gym.register_envs(gymnasium_robotics)
+        if self.custom_map:
+            kwargs = {"maze_map": self.map.tolist(), **kwargs}
         base = gym.make(self.env_id, continuing_task=True, reset_target=False,
                         max_episode_steps=self.max_episode_steps, **kwargs)
         env = D4RLTask(base, self)
@@ -224,9 +235,13 @@ NAMES = tuple(_SPECS)
 
 
 def make(name: str) -> Maze:
-    """The Maze2d task `umaze`, `medium` or `large`."""
+    """The Maze2d task `umaze`, `medium` or `large`, or a room (`ltldog.envs.rooms`)."""
+    from . import rooms
+
+    if name in rooms.ROOMS:
+        return rooms.make(name)
     if name not in _SPECS:
-        raise ValueError(f"unknown maze {name!r}; choose one of {NAMES}")
+        raise ValueError(f"unknown maze {name!r}; choose one of {NAMES + rooms.ROOMS}")
     env_id, layout, goal, steps = _SPECS[name]
     grid = np.array(layout, dtype=np.int64)
     grid.setflags(write=False)

@@ -146,12 +146,15 @@ def _load_dataset(folder: Path, name: str, config: dict):
 
 
 def _build_dataset(folder: Path, name: str, config: dict, maze_name: str, seed: int, progress: bool) -> None:
-    from ..data.maze2d import generate, minari_home, save_minari
+    from ..data.maze2d import concat_streams, generate, minari_home, save_minari
     from ..envs import maze2d
 
     root = folder.parent.parent
     world = maze2d.make(maze_name)
-    stream = generate(world, config["data"]["steps"], seed, noise=config["data"]["noise"], progress=progress)
+    lengths = config["data"].get("streams") or [config["data"]["steps"]]
+    parts = [generate(world, n, seed if k == 0 else seeds.stream(seed, "data", "stream", k), noise=config["data"]["noise"],
+                      progress=progress) for k, n in enumerate(lengths)]
+    stream = concat_streams(parts)
     staging = root / f".staging-{uuid.uuid4().hex[:8]}"
     try:
         with minari_home(staging):

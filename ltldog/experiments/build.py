@@ -9,7 +9,8 @@ process is building is waited for, then loaded, never built twice.
     python -m ltldog.experiments.build table3 [--profile laptop] [--workers 2]
     python -m ltldog.experiments.build planner:medium regressor:umaze:mean ...
 
-Jobs are KIND:MAZE[:POOL] with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
+Jobs are KIND:MAZE[:POOL] (MAZE a Maze2d maze, or for data and planner jobs a room of
+`ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
 `value.pool`). A table's jobs are the planners and value models of every method its notebook
@@ -27,6 +28,7 @@ from typing import Sequence
 
 from tqdm import tqdm
 
+from ..envs.rooms import ROOMS
 from ..integrity import sound
 from ..models.regressor import POOLS
 from .configs import for_maze
@@ -38,20 +40,32 @@ TABLES = {
     "table3-pooling": [f"regressor:{maze_name}:mean" for maze_name in MAZES],  # `make table3 POOLING_ABLATION=1`
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
+    "table5": ["planner:lab", "planner:office"],
 }
+
 
 
 def parse_job(spec: str) -> tuple[str, str, str | None]:
     """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
     kind, maze_name, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
-    if kind not in KINDS or maze_name not in MAZES or (
+    room = maze_name in ROOMS and kind in ("data", "planner")
+    if kind not in KINDS or (maze_name not in MAZES and not room) or (
             pool is not None and (pool not in POOLS or kind in ("data", "planner"))):
         raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
-                         f"and, for value models, POOL in {POOLS}")
+                         f"(or data / planner of a room in {ROOMS}) and, for value models, POOL in {POOLS}")
     if kind == "avoid" and maze_name != "large":
         raise ValueError(f"bad job {spec!r}: only 'large' has avoidance blocks")
     return kind, maze_name, pool
+
+
+def job_profile(profile: Profile, maze_name: str) -> Profile:
+    """The profile a job of `maze_name` builds with: a room's (`rooms.room_profile`) or `profile`."""
+    if maze_name not in ROOMS:
+        return profile
+    from .rooms import room_profile
+
+    return room_profile(profile, maze_name)
 
 
 def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str | None, seed: int):
@@ -73,6 +87,7 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     from .value_model import value_model_folder
 
     kind, maze_name, pool = parse_job(spec)
+    profile = job_profile(profile, maze_name)
     if kind == "data":
         return dataset_folder(profile, maze_name, seed)
     if kind == "planner":
@@ -83,6 +98,7 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
     kind, maze_name, _ = parse_job(spec)
+    profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
     train = profile.planner_train if kind == "planner" else profile.value_train
@@ -96,8 +112,8 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
     from .value_model import ensure_value_model
 
     tic = time.perf_counter()
-    profile = get_profile(profile_name)
     kind, maze_name, pool = parse_job(spec)
+    profile = job_profile(get_profile(profile_name), maze_name)
     if kind == "data":
         ensure_dataset(profile, maze_name, seed, progress=progress)
     elif kind == "planner":

@@ -30,10 +30,14 @@ def _per_maze(umaze, medium, large) -> dict:
 @dataclass(frozen=True)
 class DataConfig:
     """The Maze2d stream: steps per maze (D4RL's commonly cited 1M / 2M / 4M; reference §5.4
-    marks them unverified), the expert's action noise (D4RL v1 likely 0, Minari 0.5)."""
+    marks them unverified), the expert's action noise (D4RL v1 likely 0, Minari 0.5); or
+    `streams`, the lengths of several streams (each its own reset)."""
     steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(1_000_000, 2_000_000, 4_000_000))
     noise: float = 0.0
     recipe: str = "d4rl-waypoint-v2"
+    # Several separate streams of these lengths instead of one of `steps` (the rooms, as the paper's
+    # four per room); training windows never span two (`data.maze2d.concat_streams`).
+    streams: tuple[int, ...] | dict[str, tuple[int, ...]] = field(default=(), metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -247,6 +251,20 @@ class GeneralisationConfig:
         if unknown or set(self.train_shapes) & set(self.test_shapes):
             raise ValueError(f"GeneralisationConfig needs known, disjoint train and test shapes; unknown {unknown}, "
                              f"both {sorted(set(self.train_shapes) & set(self.test_shapes))}")
+
+
+@dataclass(frozen=True)
+class RoomsConfig:
+    """The rooms study (`ltldog.experiments.rooms`, the paper's robot-navigation study in
+    simulation): per room the lengths of its data streams (the paper's four per room), the
+    planner's horizon and training steps (the rest of the profile's planner), `goals` goal
+    cells drawn per room, and `trials` random starts per (formula, goal)."""
+    streams: dict[str, tuple[int, ...]] = field(default_factory=lambda: {
+        "lab": (11_000, 19_000, 110_000, 120_000), "office": (11_000, 107_000, 60_000, 130_000)})
+    horizon_steps: int = 384
+    train_steps: int = 4000
+    goals: int = 4
+    trials: int = 3
 
 
 @dataclass(frozen=True)

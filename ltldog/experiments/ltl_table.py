@@ -67,12 +67,13 @@ def ltl_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:
 def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS, *, n_trials: int | None = None,
                 formula_sets: Sequence[str] | None = None, shard: tuple[int, int] = (0, 1),
                 controller: str = "C1", sets: Mapping[str, Sequence[Formula]] | None = None,
-                task: Task | None = None) -> pd.DataFrame:
+                task: Task | None = None, goal_cell: tuple[int, int] | None = None) -> pd.DataFrame:
     """One row per trial: env, method, formulas, formula, trial, the seeds and the metrics of
     `trials.trial_metrics`, for every method and formula set. Plans are sampled on the run's
     device; it is not part of the cache key. The formula sets are the profile's ("train",
     "test"), or `sets` {name: formulas} with `task` the value models' training task (default:
-    the profile's training formulas). Closed-loop methods plan with `replanning_planner`."""
+    the profile's training formulas). Closed-loop methods plan with `replanning_planner`.
+    `goal_cell`: plan to that cell instead of the maze's own goal (`Maze.with_goal`; the rooms)."""
     k, n_shards = shard
     if not 0 <= k < n_shards:
         raise ValueError(f"shard must be (k, n) with 0 <= k < n, got {shard}")
@@ -90,6 +91,9 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
         if closed_loop and controller != "C1":
             raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
         plans_with = replanning_planner(run, maze_name) if closed_loop else planner
+        if goal_cell is not None:
+            plans_with = plans_with.on(plans_with.maze.with_goal(goal_cell))
+        goal = {} if goal_cell is None else {"goal_cell": [int(v) for v in goal_cell]}
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=plans_with.identity, sampling=profile.sampling,
                                guidance=settings, set=set_name,
@@ -97,10 +101,10 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
                                   else {"formula_set": profile.evaluation.formula_set}),
                                n_trials=n_trials, shard=list(shard), controller=controller,
                                c2=profile.evaluation.c2, seed=run.seed,
-                               **({"replan": profile.replan} if closed_loop else {}))
+                               **({"replan": profile.replan} if closed_loop else {}), **goal)
             path = artifacts() / "trials" / f"{maze_name}-{method}-{set_name}-{k}of{n_shards}-{key}.csv"
             chosen = sets[set_name][k::n_shards]
-            stream = ("ltl", maze_name, set_name, k)
+            stream = ("ltl", maze_name, set_name, k, *goal.get("goal_cell", ()))
 
             def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream,
                      closed_loop=closed_loop, planner=plans_with):
@@ -142,7 +146,7 @@ def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, s
     out = replan_episodes(planner, starts, formulas,
                           lambda now, fs: method_guides(settings, now, fs, progress=False)[0], profile.replan,
                           seed=seed, progress_bar=progress)
-    metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None)
+    metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None, stride=planner.stride)
     rolled = mp.satisfaction(planner.maze, out.states, formulas)
     return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],
             "evaluations": np.full(len(starts), out.evaluations)}

@@ -77,7 +77,8 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
     goal (gymnasium-robotics' reset rule: the planner never sees a window start there, since
     the data's paths begin where the agent leaves the goal region) and, in U-Maze, while
     inside the proposition corridor (the authors re-reset while D4RL obs[1] > 2.5, i.e.
-    world x > 0.7)."""
+    world x > 0.7) and, in the rooms, while inside a region's cell (so no formula is decided
+    by where it starts)."""
     rng = np.random.default_rng(seed)
     starts = []
     while len(starts) < n:
@@ -86,8 +87,15 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
             continue
         if maze.name == "umaze" and maze.xy_to_d4rl(s[:2])[1] > 2.5:
             continue
+        if maze.starts_clear_of_regions and _in_region_cell(maze, s[:2]):
+            continue
         starts.append(s)
     return np.array(starts)
+
+
+def _in_region_cell(maze: Maze, xy: np.ndarray) -> bool:
+    cell = maze.xy_to_cell(xy)
+    return any((maze.xy_to_cell(np.array(r.centre)) == cell).all() for r in maze.regions.values())
 
 
 def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: int = 1,

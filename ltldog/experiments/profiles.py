@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from .configs import (
     MAZES, CBFConfig, DataConfig, EvalConfig, FormulaSetConfig, GeneralisationConfig, LearnedGuidanceConfig,
-    PlannerConfig, PolicyConfig, PosteriorConfig, ReplanConfig, SamplingConfig, TrainConfig, ValueConfig, as_data,
+    PlannerConfig, PolicyConfig, PosteriorConfig, ReplanConfig, RoomsConfig, SamplingConfig, TrainConfig, ValueConfig, as_data,
     for_maze)
 
 __all__ = ["MAZES", "PROFILES", "Profile", "get_profile"]
@@ -46,6 +46,7 @@ class Profile:
     evaluation: EvalConfig = field(default_factory=EvalConfig)
     replan: ReplanConfig = field(default_factory=ReplanConfig)
     generalisation: GeneralisationConfig = field(default_factory=GeneralisationConfig)
+    rooms: RoomsConfig = field(default_factory=RoomsConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     policy_train: TrainConfig = field(default_factory=lambda: TrainConfig(
         steps={"h16": 5000 * _STEPS_PER_EPOCH["h16"], "h192": 200 * _STEPS_PER_EPOCH["h192"]}, batch_size=1024,
@@ -111,6 +112,8 @@ def _smoke() -> Profile:
         evaluation=EvalConfig(starts=8, formula_set=FormulaSetConfig(n=10), trials=2, avoid_groups=2, avoid_group_size=4,
                               pusht_starts=2),
         generalisation=GeneralisationConfig(train_per_shape=4, test_per_shape=2, trials=1),
+        rooms=RoomsConfig(streams={"lab": (3000, 3000), "office": (3000, 3000)}, horizon_steps=64, train_steps=20,
+                          goals=2, trials=1),
         policy=PolicyConfig(demos="expert", down_dims=(8, 16, 32), step_embed_dim=8, n_diffusion_steps=8),
         policy_train=TrainConfig(steps={"h16": 20, "h192": 20}, batch_size=8, ema_start=0, checkpoint_every=10,
                                  eval_every=10, eval_batches=1))

@@ -22,7 +22,8 @@ from .configs import C2Config
 
 SEED_COLUMNS = ("seed", "starts_seed", "noise_seed")  # the root seed and the streams of a row's starts and noise
 PLAN_METRICS = ("wall_cross", "goal_reached")
-FORMULA_METRICS = ("planning_sat", "planning_sat_dtl")
+# planning_sat reads the knots; planning_sat_path the path between them that C1 is given
+FORMULA_METRICS = ("planning_sat", "planning_sat_dtl", "planning_sat_path")
 ROLLOUT_METRICS = ("reward", "rollout_sat", "rollout_sat_dtl")
 COST_METRICS = ("evaluations",)  # denoiser rows per episode (seconds, machine-dependent, are benchmarks')
 
@@ -37,13 +38,14 @@ def trial_metrics(maze: Maze, plans: np.ndarray, formulas: Sequence[Formula] | N
                   controller: str | None = "C1", stride: int = 1, c2: C2Config = C2Config(),
                   progress: bool = False) -> dict[str, np.ndarray]:
     """Per-trial metrics of world plans (B, H, 4): satisfaction of each row's formula in the
-    plan and in its rollout (exact LTLf and the authors' DTL reading), wall crossing, goal
+    plan (its knots, and the path through them at `stride` raw steps per knot) and in its rollout (exact LTLf and the authors' DTL reading), wall crossing, goal
     reaching, and the rollout's unconstrained reward. No formulas: only the plan checks;
     no controller: no rollout; `c2`: controller C2's law."""
     out = {"wall_cross": mp.crosses_wall(maze, plans), "goal_reached": mp.reaches_goal(maze, plans)}
     if formulas is not None:
         sat = mp.satisfaction(maze, plans, formulas)
-        out.update(planning_sat=sat["exact"], planning_sat_dtl=sat["dtl"])
+        path = mp.satisfaction(maze, mp.upsample_plans(plans, stride), formulas)["exact"] if stride > 1 else sat["exact"]
+        out.update(planning_sat=sat["exact"], planning_sat_dtl=sat["dtl"], planning_sat_path=path)
     if controller is not None:
         gains = dataclasses.asdict(c2) if controller == "C2" else None
         executed = mp.execute(maze, plans, controller, stride=stride, gains=gains, progress=progress)

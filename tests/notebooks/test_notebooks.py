@@ -22,6 +22,7 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "fig_maze2d_avoidance": ([], ["fig_maze2d_avoidance_smoke.png", "fig_maze2d_avoidance_smoke.pdf"]),
     "table_generalisation": (["table_generalisation_smoke.csv"],
                              ["table_generalisation_smoke.png", "table_generalisation_smoke.pdf"]),
+    "table5_rooms": (["table5_rooms_smoke.csv"], ["fig_rooms_smoke.png", "table5_rooms_smoke.png"]),
     "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
     "fig_pusht_policy": (["fig_pusht_policy_smoke.csv"],
                          ["fig_pusht_policy_h16_0_smoke.png", "fig_pusht_policy_h192_0_smoke.png"]),

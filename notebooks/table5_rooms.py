@@ -29,7 +29,7 @@
 profile = "laptop"
 seed = 0
 rooms = ["lab", "office"]
-methods = ["diffuser", "ltldog_s", "ltldog_s_path"]
+methods = ["diffuser", "ltldog_s", "ltldog_s_path", "ltldog_s_tracked"]
 figure_formulas = {"lab": "!passage U kitchen", "office": "F (door & F seat)"}  # the paper's figure
 figure_plans = 4
 

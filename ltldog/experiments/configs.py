@@ -262,7 +262,7 @@ class RoomsConfig:
     streams: dict[str, tuple[int, ...]] = field(default_factory=lambda: {
         "lab": (11_000, 19_000, 110_000, 120_000), "office": (11_000, 107_000, 60_000, 130_000)})
     horizon_steps: int = 384
-    train_steps: int = 4000
+    train_steps: int = 125_000
     goals: int = 4
     trials: int = 3
 

@@ -35,7 +35,7 @@ from .profiles import Profile
 from .run import Run
 
 KINDS = ("always_not", "visit_all", "sequence", "avoid_until")
-METHODS = ("diffuser", "ltldog_s", "ltldog_s_path")
+METHODS = ("diffuser", "ltldog_s", "ltldog_s_path", "ltldog_s_tracked")
 
 
 def room_profile(profile: Profile, room: str) -> Profile:

@@ -67,7 +67,8 @@ def test_goals_and_starts_keep_out_of_the_regions():
     profile = get_profile("laptop")
     room = maze2d.make("lab")
     goals = room_goals(profile, room, seed=0)
-    region_cells = set(rooms.region_cells("lab").values())
+    region_cells = room.region_cells()
+    assert region_cells == {(4, 1), (1, 6), (2, 4)}  # door, kitchen, passage
     assert len(set(goals)) == profile.rooms.goals and not set(goals) & region_cells
     assert goals == room_goals(profile, room, seed=0) != room_goals(profile, room, seed=1)
     starts = mp.random_starts(room, 200, seed=0)

@@ -77,6 +77,10 @@ class Maze:
     custom_map: bool = False  # gymnasium-robotics builds `map` (not env_id's own layout): the rooms
     starts_clear_of_regions: bool = False  # random starts are drawn outside every region (the rooms)
 
+    def region_cells(self) -> set[tuple[int, int]]:
+        """The cells holding the regions' centres."""
+        return {tuple(int(v) for v in self.xy_to_cell(np.array(r.centre))) for r in self.regions.values()}
+
     def with_goal(self, cell: tuple[int, int]) -> "Maze":
         """The same maze with its goal at free cell `cell` (D4RL's 0.2 offset kept)."""
         i, j = (int(v) for v in cell)

@@ -17,7 +17,7 @@ Regions are squares on whole cells (half-side 0.4, so a plan enters one by reach
 cell). Each room has a nominal goal cell (D4RL's fixed goal, where the training windows'
 paths are cut, `data.windows.goal_region_paths`); trials pin their own goals
 (`Maze.with_goal`). The scanned maps differ: walls here are whole cells, the rooms are
-smaller (24-30 free cells), and the door is a region inside the room, not an opening.
+smaller (21-24 free cells), and the door is a region inside the room, not an opening.
 """
 from __future__ import annotations
 
@@ -66,8 +66,3 @@ def make(name: str) -> Maze:
     regions = {n: Square(n, tuple(float(v) for v in proto.cell_to_xy(*c)), REGION_HALF) for n, c in cells.items()}
     return Maze(name, "PointMaze_UMaze-v3", grid, goal, steps, MappingProxyType(regions), empty, custom_map=True,
                 starts_clear_of_regions=True)
-
-
-def region_cells(name: str) -> dict[str, tuple[int, int]]:
-    """The cell of each region of room `name`."""
-    return dict(_SPECS[name][3])

@@ -80,6 +80,7 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
     world x > 0.7) and, in the rooms, while inside a region's cell (so no formula is decided
     by where it starts)."""
     rng = np.random.default_rng(seed)
+    taken = maze.region_cells() if maze.starts_clear_of_regions else set()
     starts = []
     while len(starts) < n:
         s = maze.d4rl_start(rng)
@@ -87,15 +88,10 @@ def random_starts(maze: Maze, n: int, seed: int) -> np.ndarray:
             continue
         if maze.name == "umaze" and maze.xy_to_d4rl(s[:2])[1] > 2.5:
             continue
-        if maze.starts_clear_of_regions and _in_region_cell(maze, s[:2]):
+        if tuple(int(v) for v in maze.xy_to_cell(s[:2])) in taken:
             continue
         starts.append(s)
     return np.array(starts)
-
-
-def _in_region_cell(maze: Maze, xy: np.ndarray) -> bool:
-    cell = maze.xy_to_cell(xy)
-    return any((maze.xy_to_cell(np.array(r.centre)) == cell).all() for r in maze.regions.values())
 
 
 def execute(maze: Maze, plans: np.ndarray, controller: str = "C1", *, stride: int = 1,

@@ -25,8 +25,8 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from ..envs import rooms
 from ..envs.maze2d import Maze
+from ..envs.rooms import ROOMS
 from ..ltl import Formula, parse
 from . import seeds
 from .ltl_table import maze_trials
@@ -63,7 +63,7 @@ def room_formulas(maze: Maze) -> dict[str, list[Formula]]:
 
 def room_goals(profile: Profile, maze: Maze, seed: int = 0) -> list[tuple[int, int]]:
     """`rooms.goals` distinct free cells outside the regions' cells, seeded per room."""
-    taken = {tuple(int(v) for v in maze.xy_to_cell(np.array(r.centre))) for r in maze.regions.values()}
+    taken = maze.region_cells()
     cells = [c for c in maze.free_cells if c not in taken]
     if profile.rooms.goals > len(cells):
         raise ValueError(f"room {maze.name!r} has {len(cells)} goal cells; cannot draw {profile.rooms.goals}")
@@ -123,4 +123,3 @@ def task_summary(result: pd.DataFrame, metric: str = "planning_sat_path") -> pd.
 
 __all__ = ["KINDS", "METHODS", "ROOMS", "room_formulas", "room_goals", "room_profile", "room_result", "room_trials",
            "task_summary"]
-ROOMS = rooms.ROOMS

@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -33,6 +33,7 @@ help:
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
+	@echo "make room-planners     the same for the rooms' planners (make table5)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
 	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; H16 trains on it)"
@@ -63,6 +64,10 @@ bench-data: $(STAMP)
 # their manifest; `make table3` restores them instead of training when their keys match.
 planners: $(STAMP)
 	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS)
+
+# The same for the two rooms' planners (make table5 restores them).
+room-planners: $(STAMP)
+	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS) --mazes lab office
 
 # The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
 pusht-demos: $(STAMP)

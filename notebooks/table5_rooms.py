@@ -31,7 +31,9 @@ seed = 0
 rooms = ["lab", "office"]
 methods = ["diffuser", "ltldog_s", "ltldog_s_path", "ltldog_s_tracked"]
 figure_formulas = {"lab": "!passage U kitchen", "office": "F (door & F seat)"}  # the paper's figure
+figure_methods = ["diffuser", "ltldog_s_path"]
 figure_plans = 4
+workers = 0  # processes the trials run in (0: one per core)
 
 # %%
 from ltldog.experiments.parameters import check_parameters
@@ -39,8 +41,9 @@ from ltldog.experiments.parameters import check_parameters
 check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
 
 # %%
+import os
+
 import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 
 from ltldog.experiments import maze_planning as mp
@@ -49,7 +52,7 @@ from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.methods import guidance, method_guides
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.report import cells, compare, save_figure
-from ltldog.experiments.rooms import room_formulas, room_goals, room_profile, room_result, room_trials, task_summary
+from ltldog.experiments.rooms import room_formulas, room_goals, room_profile, room_result, rooms_trials, task_summary
 from ltldog.experiments.run import Run
 from ltldog.experiments.value_model import Task
 from ltldog.ltl import parse
@@ -68,10 +71,11 @@ pd.DataFrame([{"room": room, "kind": kind, "formulas": len(fs), "example": str(f
 #
 # Left: the map, the regions and where the data go (visits per cell of a 0.1 grid, log scale).
 # Middle and right: plans from the same starts to the same goal, unguided (Diffuser) and guided
-# by LTLDoG-S towards the paper's figure formula; dashed plans violate it.
+# by LTLDoG-S on the path towards the paper's figure formula; dashed plans violate it.
 
 # %%
-fig, axes = plt.subplots(len(rooms), 3, figsize=(13, 3.6 * len(rooms)), squeeze=False)
+columns = 1 + len(figure_methods)
+fig, axes = plt.subplots(len(rooms), columns, figsize=(4.4 * columns, 3.6 * len(rooms)), squeeze=False)
 for row, room in enumerate(rooms):
     planner = planners[room]
     stream = ensure_dataset(runs[room].profile, room, seed, progress=False)
@@ -84,7 +88,7 @@ for row, room in enumerate(rooms):
     planner = planner.on(planner.maze.with_goal(goal))
     phi = parse(figure_formulas[room])
     starts = mp.random_starts(planner.maze, figure_plans, seed=seeds.stream(seed, "figure", "table5", "starts", room))
-    for col, method in enumerate(["diffuser", "ltldog_s"], start=1):
+    for col, method in enumerate(figure_methods, start=1):
         settings = guidance(method, runs[room].profile, Task(room, "ltl", (phi,)), seed)
         guide, _ = method_guides(settings, planner, [phi] * figure_plans)
         plans = planner.plan(starts, guide, seed=seeds.stream(seed, "figure", "table5", "noise", room))
@@ -107,7 +111,7 @@ save_figure(fig, f"fig_rooms_{profile}")
 # the rollout, plans through a wall, the episode reward and the denoiser evaluations per plan.
 
 # %%
-trials = pd.concat([room_trials(base, room, methods, seed=seed) for room in rooms], ignore_index=True)
+trials = rooms_trials(base, rooms, methods, seed=seed, workers=workers or os.cpu_count() or 1)
 result = room_result(trials)
 RESULTS.mkdir(exist_ok=True)
 result.to_csv(RESULTS / f"table5_rooms_{profile}.csv", index=False)

@@ -89,7 +89,7 @@ def test_no_training_window_spans_two_streams():
 def test_room_profile_and_jobs():
     profile = room_profile(get_profile("laptop"), "office")
     assert profile.data.streams == {"office": (11_000, 107_000, 60_000, 130_000)}
-    assert profile.knots("office") == 384 // 16
+    assert profile.knots("office") == 512 // 16
     assert parse_job("planner:lab") == ("planner", "lab", None)
     with pytest.raises(ValueError, match="bad job"):
         parse_job("regressor:lab")

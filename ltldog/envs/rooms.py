@@ -48,8 +48,8 @@ OFFICE = (
 REGION_HALF = 0.4
 # room -> (layout, nominal goal cell, episode steps, {region: cell})
 _SPECS = {
-    "lab": (LAB, (1, 1), 400, {"door": (4, 1), "kitchen": (1, 6), "passage": (2, 4)}),
-    "office": (OFFICE, (1, 6), 400, {"door": (5, 6), "seat": (3, 3), "printer": (1, 1)}),
+    "lab": (LAB, (1, 1), 600, {"door": (4, 1), "kitchen": (1, 6), "passage": (2, 4)}),
+    "office": (OFFICE, (1, 6), 600, {"door": (5, 6), "seat": (3, 3), "printer": (1, 1)}),
 }
 ROOMS = tuple(_SPECS)
 

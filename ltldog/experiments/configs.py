@@ -261,8 +261,8 @@ class RoomsConfig:
     cells drawn per room, and `trials` random starts per (formula, goal)."""
     streams: dict[str, tuple[int, ...]] = field(default_factory=lambda: {
         "lab": (11_000, 19_000, 110_000, 120_000), "office": (11_000, 107_000, 60_000, 130_000)})
-    horizon_steps: int = 384
-    train_steps: int = 125_000
+    horizon_steps: int = 512
+    train_steps: int | dict[str, int] = 125_000  # one for both rooms, or {room: steps}
     goals: int = 4
     trials: int = 3
 

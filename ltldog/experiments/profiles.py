@@ -139,9 +139,11 @@ def _laptop() -> Profile:
         # Closed loop: replans at the first plan's arrival time, by a planner trained on several
         # plan lengths (docs/closed-loop.md).
         replan=ReplanConfig(horizon="arrival", goal_knots="lengths"),
-        # Rooms: the paper's stream lengths; 12,000 planner steps (46 min of one core each, the two
-        # rooms in parallel: docs/rooms.md), 4 goals x 2 starts per formula.
-        rooms=RoomsConfig(train_steps=12_000, trials=2),
+        # Rooms: the paper's stream lengths; a 512-step horizon (the ordered formula kinds need it:
+        # benchmarks/room_horizon.py), 10,000 planner steps (85 min of one core each, the two rooms
+        # in parallel; the weights ship in ltldog/weights/: docs/rooms.md), 4 goals x 2 starts per
+        # formula.
+        rooms=RoomsConfig(train_steps=10_000, trials=2),
         # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the shipped
         # trimmed set (the base set plus the augmented copies' expert parts: it scores higher
         # than the base set, which scores higher than the augmented set, at this length), H192

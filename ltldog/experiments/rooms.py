@@ -19,11 +19,14 @@ behaviours = the rest); `task_summary` its appendix table and overall figure.
 """
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
 from itertools import combinations, permutations
+from multiprocessing import get_context
 from typing import Sequence
 
 import numpy as np
 import pandas as pd
+import torch
 
 from ..envs.maze2d import Maze
 from ..envs.rooms import ROOMS
@@ -45,9 +48,10 @@ def room_profile(profile: Profile, room: str) -> Profile:
     if room not in config.streams:
         raise ValueError(f"profile {profile.name!r} has no streams for room {room!r} (it has {sorted(config.streams)})")
     streams = tuple(int(n) for n in config.streams[room])
+    steps = config.train_steps[room] if isinstance(config.train_steps, dict) else config.train_steps
     return profile.override(data={"steps": {room: sum(streams)}, "streams": {room: streams}},
                             planner={"horizon_steps": {room: config.horizon_steps}},
-                            planner_train={"steps": {room: config.train_steps}})
+                            planner_train={"steps": {room: steps}})
 
 
 def room_formulas(maze: Maze) -> dict[str, list[Formula]]:
@@ -74,15 +78,36 @@ def room_goals(profile: Profile, maze: Maze, seed: int = 0) -> list[tuple[int, i
 def room_trials(profile: Profile, room: str, methods: Sequence[str] = METHODS, *, seed: int = 0,
                 progress: bool = False) -> pd.DataFrame:
     """One row per trial (`ltl_table.maze_trials`' columns, `formulas` the kind) and its goal
-    cell (`goal_row`, `goal_col`), for every method, kind and goal of the room."""
+    cell (`goal_row`, `goal_col`), for every method, kind and goal of the room. Each (method,
+    goal) plans all its formulas and starts in one batch (`maze_trials`, cached)."""
     run = Run(room_profile(profile, room), seed=seed, progress=progress)
     maze = run.planner(room).maze
-    sets = room_formulas(maze)
+    kinds = room_formulas(maze)
+    kind_of = {str(f): kind for kind, formulas in kinds.items() for f in formulas}
+    every = {"rooms": [f for formulas in kinds.values() for f in formulas]}  # one batch per (method, goal)
     frames = []
     for goal in room_goals(profile, maze, seed):
-        part = maze_trials(run, room, methods, n_trials=profile.rooms.trials, sets=sets, goal_cell=goal)
-        frames.append(part.assign(goal_row=goal[0], goal_col=goal[1]))
+        part = maze_trials(run, room, methods, n_trials=profile.rooms.trials, sets=every, goal_cell=goal)
+        frames.append(part.assign(formulas=part["formula"].map(kind_of), goal_row=goal[0], goal_col=goal[1]))
     return pd.concat(frames, ignore_index=True)
+
+
+def rooms_trials(profile: Profile, rooms: Sequence[str], methods: Sequence[str] = METHODS, *, seed: int = 0,
+                 workers: int = 1) -> pd.DataFrame:
+    """`room_trials` of every room and method, the (room, method) pairs spread over `workers`
+    one-thread processes (a second process does more than a second thread on small batches).
+    Each pair caches its own trials, so the rows do not depend on `workers`."""
+    jobs = [(profile, room, method, seed) for room in rooms for method in methods]
+    if workers <= 1:
+        return pd.concat([_pair_trials(job) for job in jobs], ignore_index=True)
+    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=get_context("spawn"),
+                             initializer=torch.set_num_threads, initargs=(1,)) as pool:
+        return pd.concat(list(pool.map(_pair_trials, jobs)), ignore_index=True)
+
+
+def _pair_trials(job: tuple[Profile, str, str, int]) -> pd.DataFrame:
+    profile, room, method, seed = job
+    return room_trials(profile, room, [method], seed=seed)
 
 
 def rollout_goal(trials: pd.DataFrame) -> pd.Series:
@@ -122,4 +147,4 @@ def task_summary(result: pd.DataFrame, metric: str = "planning_sat_path") -> pd.
 
 
 __all__ = ["KINDS", "METHODS", "ROOMS", "room_formulas", "room_goals", "room_profile", "room_result", "room_trials",
-           "task_summary"]
+           "rooms_trials", "task_summary"]

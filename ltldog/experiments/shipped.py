@@ -25,6 +25,7 @@ from typing import Sequence
 
 import torch
 
+from ..envs.rooms import ROOMS
 from ..integrity import digest, verified_file
 from ..paths import REPO
 from .configs import config_hash
@@ -134,12 +135,13 @@ def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:
     return best
 
 
-def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str) -> dict[str, dict]:
-    """Train the profile's planners for `mazes` without shipped weights (missing cache entries
-    only), check each (`maze_planning.plan_check`) and put it on the shipped shelf; returns
+def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str,
+                  note: str = "") -> dict[str, dict]:
+    """Train the profile's planners for `mazes` (Maze2d mazes or rooms) without shipped weights
+    (missing cache entries only), check each (`maze_planning.plan_check`) and put it on the shipped shelf; returns
     {maze: its manifest entry}. The wall time of the whole build goes into each entry."""
     from . import maze_planning as mp
-    from .build import build
+    from .build import build, job_profile
     from .planner import ensure_planner, planner_folder
     from .profiles import get_profile
 
@@ -147,13 +149,14 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
     tic = time.perf_counter()
     built = build(profile_name, [f"planner:{m}" for m in mazes], workers=workers)
     minutes = (time.perf_counter() - tic) / 60
-    profile, out = get_profile(profile_name), {}
+    out = {}
     for maze_name in mazes:
+        profile = job_profile(get_profile(profile_name), maze_name)  # a room's own data, horizon and length
         planner = ensure_planner(profile, maze_name, progress=False)
         folder = planner_folder(profile, maze_name)[0]
         checks = {**mp.plan_check(planner, profile.evaluation.starts), "build_minutes": round(minutes, 1),
                   "trained_here": f"planner:{maze_name}" in built}
-        provenance = {"command": command}
+        provenance = {"command": command, "note": "" if checks["trained_here"] else note}
         study = manifest(TRAINING_STATE).get(f"{folder.name}.pt")
         if not checks["trained_here"] and study is not None:  # trained by a study, maybe over sessions
             provenance = {"command": study["command"], "hardware": study["hardware"],
@@ -167,11 +170,14 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
 def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="Train, check and ship the planners of a profile (ltldog/weights/).")
     ap.add_argument("--profile", default="laptop")
-    ap.add_argument("--mazes", nargs="+", default=["umaze", "medium", "large"])
+    ap.add_argument("--mazes", nargs="+", default=["umaze", "medium", "large"], help="Maze2d mazes or rooms")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--note", default="", help="the manifest's note on models found trained in the cache")
     args = ap.parse_args(argv)
-    command = f"make planners PROFILE={args.profile}"
-    for maze_name, entry in ship_planners(args.profile, args.mazes, workers=args.workers, command=command).items():
+    target = "room-planners" if set(args.mazes) <= set(ROOMS) else "planners"
+    command = f"make {target} PROFILE={args.profile}"
+    for maze_name, entry in ship_planners(args.profile, args.mazes, workers=args.workers, command=command,
+                                             note=args.note).items():
         print(f"{maze_name}: {entry['checks']} -> ltldog/weights/{entry['file']} ({entry['size'] / 1e6:.1f} MB)")
 
 

@@ -11,7 +11,7 @@ from ltldog.envs.control import shortest_cell_path
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.build import parse_job
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.rooms import room_formulas, room_goals, room_profile, room_result
+from ltldog.experiments.rooms import KINDS, room_formulas, room_goals, room_profile, room_result, rooms_trials
 from ltldog.ltl import check
 
 
@@ -107,3 +107,15 @@ def test_room_result_groups_kinds_into_the_paper_s_tasks():
     assert result["avoid", "rollout_sat"] == 75.0
     assert result["temporal", "rollout_sat"] == pytest.approx(100 * 5 / 12)
     assert result["all", "rollout_goal"] == 75.0  # reward > 0 in three of each kind's four
+
+
+def test_trials_in_worker_processes_match_trials_in_one(tmp_path, monkeypatch):
+    """`rooms_trials` over two processes gives the rows of one process, each from its own cache."""
+    profile = get_profile("smoke")
+    frames = {}
+    for workers in (1, 2):
+        monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / f"artifacts-{workers}"))
+        frames[workers] = rooms_trials(profile, ["lab"], ["diffuser", "ltldog_s"], workers=workers)
+    assert len(frames[1]) == 2 * 18 * profile.rooms.goals * profile.rooms.trials
+    assert set(frames[1]["formulas"]) == set(KINDS)
+    pd.testing.assert_frame_equal(frames[1], frames[2])

@@ -40,9 +40,9 @@ def distances(maze, blocked: frozenset = frozenset()) -> dict:
     return out
 
 
-def pace(maze, stream) -> float:
-    """The data's steps per cell: segment steps / shortest cells from segment start to its goal."""
-    d, cell = distances(maze), lambda xy: tuple(int(v) for v in maze.xy_to_cell(np.asarray(xy)))
+def pace(maze, d: dict, stream) -> float:
+    """The data's steps per cell: segment steps / shortest cells (`d`) from segment start to its goal."""
+    cell = lambda xy: tuple(int(v) for v in maze.xy_to_cell(np.asarray(xy)))  # noqa: E731
     ends = np.flatnonzero(stream.timeouts)
     starts = np.r_[0, ends[:-1] + 1]
     steps = cells = 0
@@ -53,18 +53,17 @@ def pace(maze, stream) -> float:
     return steps / cells
 
 
-def route_cells(maze, kind: str, a, b, start, goal) -> float:
-    """Cells of the shortest route from `start` to `goal` satisfying the kind over regions a, b."""
+def route_cells(d: dict, avoiding: dict, kind: str, a, b, start, goal) -> float:
+    """Cells of the shortest route from `start` to `goal` satisfying the kind over regions a, b;
+    `d` the room's `distances`, `avoiding[r]` those that never enter region cell r."""
     inf = float("inf")
     if kind == "always_not":
-        return distances(maze, frozenset([a]))[start].get(goal, inf) if start != a else inf
-    d = distances(maze)
+        return avoiding[a][start].get(goal, inf) if start != a else inf
     if kind == "sequence":
         return d[start][a] + d[a][b] + d[b][goal]
     if kind == "visit_all":
         return min(d[start][a] + d[a][b] + d[b][goal], d[start][b] + d[b][a] + d[a][goal])
-    avoid = distances(maze, frozenset([b]))  # !b U a: reach a before b, then go anywhere
-    return avoid[start].get(a, inf) + d[a][goal]
+    return avoiding[b][start].get(a, inf) + d[a][goal]  # !b U a: reach a before b, then go anywhere
 
 
 def main() -> None:
@@ -77,14 +76,17 @@ def main() -> None:
     print("|---" * (5 + len(args.horizons)) + "|")
     for name in rooms.ROOMS:
         maze = rooms.make(name)
-        steps_per_cell = pace(maze, ensure_dataset(room_profile(base, name), name, 0, progress=False))
         region = {r: tuple(int(v) for v in maze.xy_to_cell(np.asarray(s.centre))) for r, s in maze.regions.items()}
         starts = [tuple(c) for c in maze.free_cells if tuple(c) not in maze.region_cells()]
+        d = distances(maze)
+        avoiding = {cell: distances(maze, frozenset([cell])) for cell in region.values()}
+        goals = room_goals(base, maze)
+        steps_per_cell = pace(maze, d, ensure_dataset(room_profile(base, name), name, 0, progress=False))
         pairs = {"always_not": [(r, r) for r in region], "visit_all": [p for p in permutations(region, 2) if p[0] < p[1]],
                  "sequence": list(permutations(region, 2)), "avoid_until": list(permutations(region, 2))}
         for kind in KINDS:
-            cells = np.array([route_cells(maze, kind, region[a], region[b], s, g) for a, b in pairs[kind]
-                              for g in room_goals(base, maze) for s in starts])
+            cells = np.array([route_cells(d, avoiding, kind, region[a], region[b], s, g) for a, b in pairs[kind]
+                              for g in goals for s in starts])
             fails = [100 * np.mean(cells * steps_per_cell > h) for h in args.horizons]
             print(f"| {name} | {kind} | {steps_per_cell:.1f} | {cells.mean():.1f} | {cells.max():.0f} | "
                   + " | ".join(f"{f:.0f}" for f in fails) + " |")

@@ -32,6 +32,7 @@ from ..envs.maze2d import Maze
 from ..envs.rooms import ROOMS
 from ..ltl import Formula, parse
 from . import seeds
+from .configs import for_maze
 from .ltl_table import maze_trials
 from .trials import group_rows
 from .profiles import Profile
@@ -44,14 +45,14 @@ METHODS = ("diffuser", "ltldog_s", "ltldog_s_path", "ltldog_s_tracked")
 def room_profile(profile: Profile, room: str) -> Profile:
     """`profile` with the room's data streams, horizon and training length (its `rooms`
     section) as the per-maze values of its data, planner and planner-training sections."""
-    config = profile.rooms
-    if room not in config.streams:
-        raise ValueError(f"profile {profile.name!r} has no streams for room {room!r} (it has {sorted(config.streams)})")
-    streams = tuple(int(n) for n in config.streams[room])
-    steps = config.train_steps[room] if isinstance(config.train_steps, dict) else config.train_steps
+    if room not in profile.rooms.streams:
+        raise ValueError(f"profile {profile.name!r} has no streams for room {room!r} "
+                         f"(it has {sorted(profile.rooms.streams)})")
+    config = for_maze(profile.rooms, room)  # the room's streams (and steps, if given per room)
+    streams = tuple(int(n) for n in config.streams)
     return profile.override(data={"steps": {room: sum(streams)}, "streams": {room: streams}},
                             planner={"horizon_steps": {room: config.horizon_steps}},
-                            planner_train={"steps": {room: steps}})
+                            planner_train={"steps": {room: config.train_steps}})
 
 
 def room_formulas(maze: Maze) -> dict[str, list[Formula]]:

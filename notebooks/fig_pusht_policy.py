@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_policy import TASKS, ensure_policy, run_episodes
+from ltldog.experiments.pusht_policy import TASKS, cached_episodes, ensure_policy
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 from ltldog.plots import pusht_strip
@@ -47,7 +47,7 @@ starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed
 runs = {}
 for name in TASKS:
     policy = ensure_policy(P, name, seed, device=device, progress=False)
-    runs[name] = run_episodes(policy, starts, seed=seed)
+    runs[name] = cached_episodes(policy, starts, seed=seed)
     params = sum(p.numel() for p in policy.diffusion.parameters())
     print(f"{name}: {params:,} parameters, {len(policy.training['losses']):,} training steps "
           f"({policy.training['steps_per_second']:.2f} steps/s in its last run); score {runs[name]['score'].mean():.3f} +- "

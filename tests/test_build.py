@@ -11,8 +11,9 @@ def test_jobs_are_checked():
     assert build.parse_job("planner:medium") == ("planner", "medium", None)
     assert build.parse_job("regressor:umaze") == ("regressor", "umaze", None)  # the profile's pool
     assert build.parse_job("avoid:large:mean") == ("avoid", "large", "mean")
+    assert build.parse_job("policy:h192") == ("policy", "h192", None)
     for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
-                "planner:umaze:mean", "regressor:umaze:meanmax:x"):
+                "planner:umaze:mean", "regressor:umaze:meanmax:x", "policy:h32", "policy:umaze", "policy:h16:mean"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
     for job in (job for jobs in build.TABLES.values() for job in jobs):  # every table's jobs parse
@@ -33,6 +34,18 @@ def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):
     stamps = [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs]
     assert build.build("smoke", jobs, workers=2) == {}
     assert [build.artifact_path(smoke, job).stat().st_mtime_ns for job in jobs] == stamps
+
+
+def test_pusht_policies_build_through_the_policy_cache(tmp_path, monkeypatch):
+    """`make fig-pusht-policy`'s artifacts step trains the policies the notebook then finds."""
+    from ltldog.experiments.pusht_policy import policy_folder
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    jobs = build.TABLES["fig-pusht-policy"]
+    assert sorted(build.build("smoke", jobs, workers=2)) == sorted(jobs)
+    assert all(build.artifact_path(smoke, job) == policy_folder(smoke, job.split(":")[1])[0] / "model.pt" for job in jobs)
+    assert build.build("smoke", jobs) == {}
 
 
 def test_a_methods_guidance_follows_only_the_settings_it_uses():

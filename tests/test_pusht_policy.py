@@ -111,3 +111,27 @@ def test_a_longer_policy_goes_on_from_a_shorter_ones_checkpoint(tmp_path, monkey
     short = torch.load(pusht_policy.policy_folder(smoke, "h16")[0] / "model.pt", weights_only=True)
     long = torch.load(pusht_policy.policy_folder(longer, "h16")[0] / "model.pt", weights_only=True)
     assert len(long["losses"]) == 30 and long["losses"][:20] == short["losses"]
+
+
+def test_rollouts_are_cached_by_policy_starts_and_seed(tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_policy
+    from ltldog.experiments.profiles import get_profile
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    policy = pusht_policy.ensure_policy(get_profile("smoke"), "h192", progress=False)
+    first = pusht_policy.cached_episodes(policy, [100000, 100001], seed=1)
+    np.testing.assert_array_equal(first["states"], pusht_policy.run_episodes(policy, [100000, 100001], seed=1)["states"])
+    def stepped(*args, **kwargs):
+        raise RuntimeError("stepped twice")
+
+    monkeypatch.setattr(pusht_policy, "run_episodes", stepped)
+    again = pusht_policy.cached_episodes(policy, [100000, 100001], seed=1)
+    assert all(np.array_equal(first[k], again[k]) for k in pusht_policy.EPISODE_KEYS)
+    assert len(list((tmp_path / "rollouts").glob("pusht-*.npz"))) == 1
+    with pytest.raises(RuntimeError, match="stepped twice"):  # another seed is another run
+        pusht_policy.cached_episodes(policy, [100000, 100001], seed=2)
+    with pytest.raises(ValueError, match="no cache identity"):
+        pusht_policy.cached_episodes(tiny_policy(H192_SHORT, load_demos()), [100000])
+
+
+H192_SHORT = PushTTask(horizon=32, n_obs_steps=2, n_action_steps=31, closed_loop=False, max_steps=31)

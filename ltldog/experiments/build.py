@@ -13,7 +13,7 @@ Jobs are KIND:MAZE[:POOL] (MAZE a Maze2d maze, or for data and planner jobs a ro
 `ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
-`value.pool`). A table's jobs are the planners and value models of every method its notebook
+`value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192. A table's jobs are the planners and value models of every method its notebook
 runs by default; `table3-pooling` adds the value models of Table III's optional pooling
 ablation (`ltldog_r_meanpool`: POOL mean).
 """
@@ -34,13 +34,15 @@ from ..models.regressor import POOLS
 from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("data", "planner", "regressor", "classifier", "avoid")
+KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy")
+POLICY_TASKS = ("h16", "h192")
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
     "table3-pooling": [f"regressor:{maze_name}:mean" for maze_name in MAZES],  # `make table3 POOLING_ABLATION=1`
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
+    "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
 }
 
 
@@ -49,6 +51,10 @@ def parse_job(spec: str) -> tuple[str, str, str | None]:
     """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
     kind, maze_name, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
+    if kind == "policy" and len(parts) == 2:
+        if maze_name not in POLICY_TASKS:
+            raise ValueError(f"bad job {spec!r}: a policy job is policy:TASK with TASK in {POLICY_TASKS}")
+        return kind, maze_name, None
     room = maze_name in ROOMS and kind in ("data", "planner")
     if kind not in KINDS or (maze_name not in MAZES and not room) or (
             pool is not None and (pool not in POOLS or kind in ("data", "planner"))):
@@ -87,6 +93,10 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     from .value_model import value_model_folder
 
     kind, maze_name, pool = parse_job(spec)
+    if kind == "policy":
+        from .pusht_policy import policy_folder
+
+        return policy_folder(profile, maze_name, seed)[0] / "model.pt"
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return dataset_folder(profile, maze_name, seed)
@@ -98,6 +108,9 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
     kind, maze_name, _ = parse_job(spec)
+    if kind == "policy":  # per window: about 12 knots of a planner at H16, 40 at H192 (docs/pusht-policy.md)
+        train = for_maze(profile.policy_train, maze_name)
+        return train.steps * train.batch_size / 64 * {"h16": 12, "h192": 40}[maze_name]
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
@@ -113,6 +126,11 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
 
     tic = time.perf_counter()
     kind, maze_name, pool = parse_job(spec)
+    if kind == "policy":
+        from .pusht_policy import ensure_policy
+
+        ensure_policy(get_profile(profile_name), maze_name, seed, progress=progress)
+        return time.perf_counter() - tic
     profile = job_profile(get_profile(profile_name), maze_name)
     if kind == "data":
         ensure_dataset(profile, maze_name, seed, progress=progress)

@@ -65,13 +65,15 @@ H192 = PushTTask(192, 2, 191, False, 191)  # the temporal table's (Table IV): on
 @dataclass
 class DiffusionPolicy:
     """A trained policy for `task`; `training` is its training record as stored with it
-    ({"losses", "held_out_losses", "steps_per_second"}; empty for a policy built by hand)."""
+    ({"losses", "held_out_losses", "steps_per_second"}; empty for a policy built by hand);
+    `identity` its cache identity (None for one built by hand: its rollouts are not cached)."""
     diffusion: GaussianDiffusion
     normalizer: Normalizer
     task: PushTTask
     sampling_steps: int | None = None
     device: str | torch.device = "cpu"
     training: dict = field(default_factory=dict)
+    identity: dict | None = None
 
     def __post_init__(self) -> None:
         self.diffusion = self.diffusion.to(self.device).eval()
@@ -147,7 +149,7 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
     diffusion = build_policy_diffusion(config, task)
     load_weights(diffusion, saved["ema"])
     return DiffusionPolicy(diffusion, Normalizer.from_state_dict(saved["normalizer"]), task,
-                           sampling_steps=config.sampling_steps, device=device,
+                           sampling_steps=config.sampling_steps, device=device, identity=identity,
                            training={k: saved[k] for k in ("losses", "held_out_losses", "steps_per_second")})
 
 
@@ -199,5 +201,30 @@ def run_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0
             "seconds_sampling": np.full(len(seeds), sampling / len(seeds))}
 
 
+EPISODE_KEYS = ("score", "success", "states", "actions", "seconds_sampling")
+
+
+def cached_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0,
+                    progress: bool = False) -> dict[str, np.ndarray]:
+    """`run_episodes` of an unguided cached policy, stored under `<artifacts>/rollouts` by the
+    policy's identity, its sampling steps, the starts and the seed (the runner is
+    deterministic for these), so a notebook rerun steps no episode again. `seconds_sampling`
+    is that of the run that made the file."""
+    if policy.identity is None:
+        raise ValueError("cached_episodes: the policy has no cache identity (build it with ensure_policy)")
+    key = config_hash({"policy": policy.identity, "sampling_steps": policy.sampling_steps,
+                       "starts": [int(s) for s in seeds], "seed": seed})
+    path = artifacts() / "rollouts" / f"pusht-{key}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with build_lock(path):
+        if not usable(path, then="stepping the episodes again"):
+            run = run_episodes(policy, seeds, seed=seed, progress=progress)
+            with verified_file(path) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, **{k: run[k] for k in EPISODE_KEYS})
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in EPISODE_KEYS}
+
+
 __all__ = ["H16", "H192", "PUSHT_FIELDS", "TASKS", "DiffusionPolicy", "PushTTask", "build_policy_diffusion",
-           "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]
+           "cached_episodes", "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]

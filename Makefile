@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed fig-pusht-world fig-pusht-policy table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -32,11 +32,13 @@ help:
 	@echo "make table5  the rooms study in simulation (a lab and an office: goal and LTLf; Table V and its appendix table)"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
+	@echo "make table2            Table II: avoidance on PushT (H16, closed loop)"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make room-planners     the same for the rooms' planners (make table5)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
 	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; H16 trains on it)"
+	@echo "make pusht-expert-1006 remake the 1006-episode PushT expert set (H192 trains on it)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
 	@echo "make readme  rewrite README.md's results block from the committed CSVs"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
@@ -84,6 +86,11 @@ pusht-augmented: $(STAMP)
 # reuses the augmented build's cached copies (seconds), or makes them (about 7 min of one core).
 pusht-trimmed: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --trim --out ltldog/data/assets/pusht_trimmed.zarr.zip --workers $(WORKERS)
+
+# 1006 expert episodes from seeds 0, 1, ... (the base set's 206 first; states and actions
+# only): H192's laptop set; resumable (episodes cached per seed). 32 min on 2 cores (AMD EPYC).
+pusht-expert-1006: $(STAMP)
+	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build demos --n 1006 --compact --out ltldog/data/assets/pusht_expert_1006.zarr.zip --workers $(WORKERS)
 
 # JupyterLab opens notebooks/*.py as notebooks (jupytext's viewer) through an app-level
 # settings override inside .venv, so nothing in your home directory changes.
@@ -166,6 +173,9 @@ table-generalisation: results/notebooks/table_generalisation_$(PROFILE).ipynb
 results/notebooks/table5_rooms_$(PROFILE).ipynb: | artifacts-table5
 table5: results/notebooks/table5_rooms_$(PROFILE).ipynb
 
+results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
+table2: results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb
+
 # One HTML page of PROFILE's executed notebooks, figures embedded (results/report.html for laptop).
 REPORT := results/report$(if $(filter-out laptop,$(PROFILE)),_$(PROFILE)).html
 report: $(STAMP)
@@ -177,9 +187,9 @@ readme: $(STAMP)
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
 clean-venv:
 	rm -rf $(VENV)

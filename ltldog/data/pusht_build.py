@@ -65,10 +65,12 @@ def _run(job, tasks: list, workers: int, desc: str, stop=None) -> list[dict]:
 
 
 def generate_demos(n_episodes: int, path: str | os.PathLike, *, first_seed: int = 0,
-                   variant: str = "ltl", workers: int = 2, cache: str | os.PathLike | None = None) -> Path:
+                   variant: str = "ltl", workers: int = 2, cache: str | os.PathLike | None = None,
+                   compact: bool = False) -> Path:
     """The first `n_episodes` successful expert episodes from seeds first_seed, first_seed + 1, ...
-    written as a replay buffer at `path`. Episodes are cached one file per seed under
-    `cache` (default `<artifacts>/pusht/expert`), so an interrupted run resumes."""
+    written as a replay buffer at `path` (`compact`: states and actions only). Episodes are
+    cached one file per seed under `cache` (default `<artifacts>/pusht/expert-<variant>`), so
+    an interrupted run resumes."""
 
     folder = Path(cache) if cache is not None else artifacts() / "pusht" / f"expert-{variant}"
     folder.mkdir(parents=True, exist_ok=True)
@@ -79,7 +81,7 @@ def generate_demos(n_episodes: int, path: str | os.PathLike, *, first_seed: int 
         tasks = [(str(folder), s, variant) for s in range(seed, seed + chunk)]
         kept += [e for e in _run(_expert_job, tasks, workers, "expert demos") if e["success"]]
         seed += chunk
-    return write_demos(sorted(kept, key=lambda e: e["seed"])[:n_episodes], path)
+    return write_demos(sorted(kept, key=lambda e: e["seed"])[:n_episodes], path, compact=compact)
 
 
 def augment_demos(source: str | os.PathLike | None, n_episodes: int, path: str | os.PathLike, *,
@@ -129,6 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     base.add_argument("--n", type=int, default=206)
     base.add_argument("--first-seed", type=int, default=0)
     base.add_argument("--out", default=str(DEFAULT_DEMOS))
+    base.add_argument("--compact", action="store_true", help="states and actions only (keypoints recomputed on load)")
     aug = sub.add_parser("augment", help="the base set plus expert-continued symmetric copies")
     aug.add_argument("--n", type=int, default=6686, help="episodes in all (the authors': 6686)")
     aug.add_argument("--source", default=None)
@@ -139,7 +142,7 @@ def main(argv: list[str] | None = None) -> None:
         p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args(argv)
     if args.what == "demos":
-        out = generate_demos(args.n, args.out, first_seed=args.first_seed, workers=args.workers)
+        out = generate_demos(args.n, args.out, first_seed=args.first_seed, workers=args.workers, compact=args.compact)
     else:
         out = augment_demos(args.source, args.n, args.out, seed=args.seed, workers=args.workers, trim=args.trim)
     print(f"wrote {out} ({len(load_demos(out)['episode_ends'])} episodes)")

@@ -46,16 +46,17 @@ class PosteriorGuide(Guide):
         if self.check_step not in ("s", "t"):
             raise ValueError(f"check_step must be 's' or 't', got {self.check_step!r}")
 
-    def _x0(self, diffusion: GaussianDiffusion, x: torch.Tensor, step: int, cond: Cond) -> torch.Tensor:
+    def _x0(self, diffusion: GaussianDiffusion, x: torch.Tensor, step: int, cond: Cond, rows) -> torch.Tensor:
+        """x0 predicted from `x`, the batch rows `rows` at diffusion step `step` (x itself below 0)."""
         if step < 0:
             return x
         t = torch.full((x.shape[0],), step, device=x.device, dtype=torch.long)
-        return apply_conditioning(diffusion.predict_x0(x, t), cond, diffusion.action_dim)
+        return apply_conditioning(diffusion.select(rows).predict_x0(x, t), cond, diffusion.action_dim)
 
     def _grad(self, diffusion, x: torch.Tensor, step: int, cond: Cond, rows) -> torch.Tensor:
         with torch.enable_grad():
             x = x.detach().requires_grad_(True)
-            value = self.value_fn(self._x0(diffusion, x, step, cond), rows)
+            value = self.value_fn(self._x0(diffusion, x, step, cond, rows), rows)
             if not value.requires_grad:  # formulas decided to true / false: a constant value
                 return torch.zeros_like(x)
             (grad,) = torch.autograd.grad(value.sum(), x)
@@ -64,7 +65,7 @@ class PosteriorGuide(Guide):
     def _unsatisfied(self, diffusion, x_s: torch.Tensor, t: int, s: int, cond: Cond, rows) -> torch.Tensor:
         step = t if self.check_step == "t" else s
         with torch.no_grad():
-            return self.value_fn(self._x0(diffusion, x_s, step, cond), rows) <= self.margin
+            return self.value_fn(self._x0(diffusion, x_s, step, cond, rows), rows) <= self.margin
 
     def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor,
                    t: int, s: int, cond: Cond) -> torch.Tensor:

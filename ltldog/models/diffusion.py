@@ -77,6 +77,18 @@ class GaussianDiffusion(nn.Module):
         view.model = BoundCondition(self.model, condition)
         return view
 
+    def select(self, rows: torch.Tensor) -> "GaussianDiffusion":
+        """This diffusion for batch rows `rows` alone: a bound view's condition narrowed to
+        them (guides that drop satisfied rows call it); an unbound diffusion unchanged."""
+        from .conditional_unet import BoundCondition
+
+        if not isinstance(self.model, BoundCondition):
+            return self
+        view = copy.copy(self)
+        view._modules = dict(self._modules)
+        view.model = BoundCondition(self.model.inner, self.model.condition[rows])
+        return view
+
     def with_knots(self, knots: int) -> "GaussianDiffusion":
         """This diffusion planning `knots` steps instead (a view sharing the weights; a
         temporal U-Net takes any length its downsampling divides)."""

@@ -26,6 +26,8 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
     "fig_pusht_world": (["pusht_demos_smoke.csv"], ["pusht_world_smoke.png", "pusht_demo_smoke.png"]),
     "fig_pusht_policy": (["fig_pusht_policy_smoke.csv"],
                          ["fig_pusht_policy_h16_0_smoke.png", "fig_pusht_policy_h192_0_smoke.png"]),
+    "table2_pusht_avoidance": (["table2_pusht_avoidance_smoke.csv"],
+                               ["table2_pusht_avoidance_smoke.png", "table2_pusht_avoidance_smoke.pdf"]),
 }
 
 SOURCES = sorted(NOTEBOOKS.glob("*.py"))

@@ -1,0 +1,189 @@
+"""LTLDoG on PushT (paper Tables II and IV): the formula sets, LTLDoG-S over the planned agent
+targets, and the per-episode trials of a method.
+
+The propositions are the four region circles of `ltldog.envs.pusht.REGIONS` over the agent's
+position. In planning they read the policy's action sequence (the agent's targets, the whole
+planned window, as the authors); the verdicts read the executed agent positions, with the
+exact LTLf checker and, for parity, the authors' reading (DTL value >= 0;
+reference/official-code.md §3 and §9).
+
+Named options where the authors' code differs from what it means:
+- `avoidance_formulas(reading="authors")`: their file's `(G (~pi) & (~pj))` as it parses,
+  `G !pi` and `!pj` at step 0 only; the default ("intended") is `G (!pi & !pj)`.
+- `radius="authors"`: their gradient pass normalises each circle's radius with the action
+  normaliser's affine map, which turns 20-30 px into about 230 px (the circles cover most of
+  the workspace while guiding; the verdicts use the true radii). The default is the true one.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import torch
+
+from ..data.windows import Normalizer
+from ..envs import pusht
+from ..guidance import PosteriorGuide
+from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, evaluate
+from ..paths import artifacts
+from .configs import config_hash
+from .pusht_policy import DiffusionPolicy, run_episodes
+from .trials import cached_trials
+
+PROPS = tuple(pusht.REGIONS)  # p0..p3
+READINGS = ("intended", "authors")
+RADII = ("true", "authors")
+N_TRAIN_TEMPORAL = 30  # the authors' split of their 36 Until formulas: the first 30 train
+
+
+def avoidance_formulas(reading: str = "intended") -> list[Formula]:
+    """The 10 avoidance formulas in the authors' order: `G !pi` for each region, then
+    `G (!pi & !pj)` for each pair (`reading="authors"`: their file as it parses)."""
+    if reading not in READINGS:
+        raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
+    if reading == "authors":
+        return authors_formulas("pusht_avoid")
+    singles = [Always(Not(Prop(p))) for p in PROPS]
+    return singles + [Always(And(Not(Prop(a)), Not(Prop(b)))) for a, b in combinations(PROPS, 2)]
+
+
+def temporal_formulas() -> tuple[list[Formula], list[Formula]]:
+    """(training, held out): the authors' 36 Until_1_2_1_1 formulas over p0..p3, first 30 / last 6."""
+    formulas = authors_formulas("pusht_until")
+    return formulas[:N_TRAIN_TEMPORAL], formulas[N_TRAIN_TEMPORAL:]
+
+
+def authors_margins(xy: torch.Tensor, action: Normalizer) -> torch.Tensor:
+    """The authors' gradient-pass labels (..., 4) of targets (..., 2) in pixels: positions and
+    centres normalised by `action`, and each radius too, by the same affine map (so about
+    0.9 of the normalised workspace instead of 20-30 px)."""
+    norm = action.normalize(xy)
+    out = []
+    for region in pusht.REGIONS.values():
+        centre = action.normalize(xy.new_tensor(region.centre))
+        radius = action.normalize(xy.new_tensor([region.radius, region.radius]))
+        out.append(1.0 - torch.sqrt((((norm - centre) / radius) ** 2).sum(-1)))
+    return torch.stack(out, -1)
+
+
+def target_value(policy: DiffusionPolicy, formulas: Sequence[Formula], *, semantics: str = "ltlf",
+                 radius: str = "true", temperature: float = 1e-3):
+    """`value(x0, rows)`: normalised action sequences (n, H, 2) -> (n,) soft value of each row's
+    formula (`formulas[rows]`) over the planned targets, for `PosteriorGuide`."""
+    if radius not in RADII:
+        raise ValueError(f"radius must be one of {RADII}, got {radius!r}")
+    action = policy.normalizer["action"]
+
+    def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
+        chosen = list(formulas) if rows is None else [formulas[i] for i in rows.tolist()]
+        xy = action.unnormalize(x0, clip=False)
+        labels = pusht.label(xy) if radius == "true" else authors_margins(xy, action)
+        return evaluate(chosen, labels, PROPS, temperature=temperature, semantics=semantics)
+
+    return value
+
+
+@dataclass(frozen=True)
+class PushTGuidance:
+    """LTLDoG-S on PushT: the authors' H16 settings are 5 repeats at scale 1, H192 5 at 2,
+    t_stopgrad 2 (reference/official-code.md §5)."""
+    scale: float = 1.0
+    n_guide_steps: int = 5
+    t_stopgrad: int = 2
+    semantics: str = "ltlf"
+    radius: str = "true"
+    recompute: bool = False
+
+
+# The methods of Tables II and IV. LTLDoG-S's scale with the true radii: the margin 1 - d / r
+# changes about (high - low) / 2 / r ~ 8-12 per normalised unit, against ~1 for the authors'
+# 230-px circles, so their scale 1 is about 0.1 here (chosen on starts outside the test set:
+# docs/pusht-ltl.md).
+PUSHT_METHODS: dict[str, PushTGuidance | None] = {
+    "diffusion_policy": None,
+    "ltldog_s": PushTGuidance(scale=0.1, n_guide_steps=5),
+    "ltldog_s_authors": PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors"),
+}
+
+
+def posterior_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], settings: PushTGuidance) -> PosteriorGuide:
+    """The LTLDoG-S guide of a batch whose row b plans for `formulas[b]`."""
+    value = target_value(policy, formulas, semantics=settings.semantics, radius=settings.radius)
+    return PosteriorGuide(value, scale=settings.scale, n_guide_steps=settings.n_guide_steps,
+                          t_stopgrad=settings.t_stopgrad, recompute=settings.recompute)
+
+
+def verdicts(states: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.ndarray]:
+    """Per-episode satisfaction of each row's formula by its executed agent positions
+    (states (n, T + 1, 5)): exact LTLf (`exact`) and the authors' reading (`dtl`, value >= 0)."""
+    margins = pusht.label(torch.as_tensor(states[..., :2], dtype=torch.float64))
+    return {"exact": check(list(formulas), margins.numpy() > 0, PROPS),
+            "dtl": (evaluate(list(formulas), margins, PROPS, semantics="dtl") >= 0).numpy()}
+
+
+def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
+                   guidance: PushTGuidance | None, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
+    """Every (formula, start) pair as one episode, all stepped together (formula-major):
+    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode.
+    `guidance` None: the unguided policy (its episodes do not depend on the formula)."""
+    rows = [(i, s) for i in range(len(formulas)) for s in starts]
+    per_row = [formulas[i] for i, _ in rows]
+    guide = None if guidance is None else posterior_guide(policy, per_row, guidance)
+    run = run_episodes(policy, [s for _, s in rows], seed=seed, guide=None if guide is None else (lambda k: guide),
+                       progress=progress)
+    sat = verdicts(run["states"], per_row)
+    return {"formula": np.array([i for i, _ in rows]), "start": np.array([s for _, s in rows]),
+            "score": run["score"], "sat_exact": sat["exact"], "sat_dtl": sat["dtl"],
+            "seconds_sampling": run["seconds_sampling"]}
+
+
+TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling")
+TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "score": "score"}
+
+
+def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance | None, formulas: Sequence[Formula],
+                  starts: Sequence[int], *, set_name: str, seed: int = 0, progress: bool = False) -> pd.DataFrame:
+    """`episode_trials` of one method, cached under `<artifacts>/trials` by the policy's
+    identity, the guidance, the formulas, the starts and the seed."""
+    if policy.identity is None:
+        raise ValueError("method_trials: the policy has no cache identity (build it with ensure_policy)")
+    key = config_hash({"policy": policy.identity, "sampling_steps": policy.sampling_steps, "guidance": guidance,
+                       "formulas": [str(f) for f in formulas], "starts": [int(s) for s in starts], "seed": seed})
+    path = artifacts() / "trials" / f"pusht-{set_name}-{method}-{key}.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def make() -> pd.DataFrame:
+        return pd.DataFrame(episode_trials(policy, formulas, starts, guidance=guidance, seed=seed,
+                                           progress=progress))[list(TRIAL_COLUMNS)]
+
+    return cached_trials(path, make, n_rows=len(formulas) * len(starts), columns=TRIAL_COLUMNS,
+                         rebuild=f"delete {path.name} to step its episodes again")
+
+
+def table_rows(trials: pd.DataFrame, **labels) -> list[dict]:
+    """Tidy rows (DESIGN.md's schema, env "pusht") of one method's trials: satisfaction
+    (exact, and the authors' reading) in percent and the score, each mean +- std over starts."""
+    data = {k: trials[k].to_numpy() for k in trials.columns}
+    rows = []
+    for column, metric in TABLE_METRICS.items():
+        unit = 100.0 if column.startswith("sat") else 1.0
+        mean, std = over_starts(data, column)
+        rows.append({"env": "pusht", "method": labels.get("method"), "formulas": labels.get("formulas"), "metric": metric, "mean": unit * mean, "std": unit * std,
+                     "n_groups": len(np.unique(data["start"])),
+                     **{k: v for k, v in labels.items() if k not in ("method", "formulas")}})
+    return rows
+
+
+def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, float]:
+    """The authors' aggregate: per start, the mean over formulas; then mean and std over starts."""
+    starts = np.unique(trials["start"])
+    per_start = [float(np.mean(trials[metric][trials["start"] == s])) for s in starts]
+    return float(np.mean(per_start)), float(np.std(per_start))
+
+
+__all__ = ["N_TRAIN_TEMPORAL", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "authors_margins", "avoidance_formulas",
+           "episode_trials", "method_trials", "over_starts", "posterior_guide", "table_rows", "target_value",
+           "temporal_formulas", "verdicts"]

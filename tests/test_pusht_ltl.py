@@ -1,0 +1,90 @@
+"""LTLDoG on PushT: the formula sets and their two readings, the authors' inflated radius,
+the verdicts on executed positions, and a guide that moves plans toward its formula."""
+import numpy as np
+import pytest
+import torch
+
+from ltldog.envs import pusht
+from ltldog.experiments import pusht_ltl
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.pusht_policy import ensure_policy
+from ltldog.ltl import authors_formulas, check, parse
+
+
+def visits(*cells: str, steps: int = 6) -> np.ndarray:
+    """A bool trace (steps, 4): region `cells[k]` true at step k + 1 (nothing at step 0)."""
+    trace = np.zeros((steps, 4), dtype=bool)
+    for k, name in enumerate(cells):
+        trace[k + 1, pusht_ltl.PROPS.index(name)] = True
+    return trace
+
+
+def test_the_avoidance_sets_differ_only_in_how_the_pair_formulas_read():
+    intended, authors = pusht_ltl.avoidance_formulas(), pusht_ltl.avoidance_formulas("authors")
+    assert len(intended) == len(authors) == 10 and intended[:4] == authors[:4]
+    trace = visits("p1")  # p1 entered at step 1, p0 never
+    assert [bool(check(f, trace, pusht_ltl.PROPS)) for f in (intended[4], authors[4])] == [False, True]
+    assert check(intended[4], visits("p2"), pusht_ltl.PROPS) and check(authors[4], visits("p2"), pusht_ltl.PROPS)
+    assert str(intended[4]) == "G (!p0 & !p1)"
+    with pytest.raises(ValueError, match="reading"):
+        pusht_ltl.avoidance_formulas("literal")
+
+
+def test_the_temporal_split_is_the_authors():
+    train, held = pusht_ltl.temporal_formulas()
+    assert (len(train), len(held)) == (30, 6) and train + held == authors_formulas("pusht_until")
+
+
+def test_the_authors_radius_inflates_the_circles_to_about_230_px():
+    policy = ensure_policy(get_profile("smoke"), "h16", progress=False)
+    action = policy.normalizer["action"]
+    centre = np.array(pusht.REGIONS["p0"].centre)
+    offsets = torch.tensor([[d, 0.0] for d in (0.0, 10.0, 100.0, 200.0, 300.0)], dtype=torch.float64)
+    xy = torch.as_tensor(centre) + offsets
+    true = pusht.label(xy)[:, 0]
+    inflated = pusht_ltl.authors_margins(xy, action)[:, 0]
+    assert (true > 0).tolist() == [True, True, False, False, False]
+    assert (inflated > 0).tolist() == [True, True, True, True, False]
+    expected = abs(float(action.normalize(np.array([20.0, 20.0]))[0])) * (action.high[0] - action.low[0]) / 2
+    assert 200 < expected < 260
+
+
+def test_verdicts_read_the_executed_agent_positions():
+    states = np.zeros((2, 5, 5))
+    states[:, :, :2] = [50.0, 50.0]  # far from every region
+    states[1, 2, :2] = pusht.REGIONS["p1"].centre  # row 1 passes through p1
+    formulas = [parse("G !p1"), parse("G !p1")]
+    out = pusht_ltl.verdicts(states, formulas)
+    assert out["exact"].tolist() == [True, False] and out["dtl"].tolist() == [True, False]
+
+
+class NoNoise(torch.nn.Module):
+    """A denoiser that predicts no noise: x0 is x_t rescaled, so the guide alone shapes the plan."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.unused = torch.nn.Parameter(torch.zeros(()))
+
+    def forward(self, x, t, condition):
+        return torch.zeros_like(x) + 0.0 * self.unused
+
+
+def test_ltldog_s_moves_plans_into_the_region_its_formula_asks_for():
+    from ltldog.experiments.pusht_policy import H16, DiffusionPolicy
+    from ltldog.models.diffusion import GaussianDiffusion
+
+    normalizer = ensure_policy(get_profile("smoke"), "h16", progress=False).normalizer
+    diffusion = GaussianDiffusion(NoNoise(), knots=16, observation_dim=0, action_dim=2, n_diffusion_steps=20,
+                                  prediction="epsilon")
+    policy = DiffusionPolicy(diffusion, normalizer, H16)
+    formulas = [parse("F p2")] * 8  # reach p2 within the planned window
+    history = pusht.lowdim_obs(np.stack([pusht.initial_state(s, "ltl") for s in range(100000, 100008)])[:, None]
+                               .repeat(2, 1))
+    value = pusht_ltl.target_value(policy, formulas)
+    settings = pusht_ltl.PushTGuidance(scale=0.01, n_guide_steps=5, recompute=True)
+    values = {}
+    for name, guide in (("plain", None), ("guided", pusht_ltl.posterior_guide(policy, formulas, settings))):
+        plans = policy.act(history, guide, generator=torch.Generator().manual_seed(0))
+        values[name] = value(torch.as_tensor(normalizer["action"].normalize(plans), dtype=torch.float32))
+    assert (values["plain"] < 0).all() and (values["guided"] > 0).sum() >= 3
+    assert values["guided"].mean() > values["plain"].mean() + 2.0, values

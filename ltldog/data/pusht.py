@@ -23,8 +23,12 @@ from ltldog.integrity import verified_file
 DEFAULT_DEMOS = Path(__file__).with_name("assets") / "pusht_expert.zarr.zip"
 AUGMENTED_DEMOS = Path(__file__).with_name("assets") / "pusht_augmented.zarr.zip"
 TRIMMED_DEMOS = Path(__file__).with_name("assets") / "pusht_trimmed.zarr.zip"
-DEMO_SETS = {"expert": DEFAULT_DEMOS, "augmented": AUGMENTED_DEMOS, "trimmed": TRIMMED_DEMOS}
-REMAKE = {DEFAULT_DEMOS: "make pusht-demos", AUGMENTED_DEMOS: "make pusht-augmented", TRIMMED_DEMOS: "make pusht-trimmed"}
+# 1006 expert episodes from seeds 0, 1, ... (states and actions only): the base set's 206 first
+EXPERT_1006_DEMOS = Path(__file__).with_name("assets") / "pusht_expert_1006.zarr.zip"
+DEMO_SETS = {"expert": DEFAULT_DEMOS, "augmented": AUGMENTED_DEMOS, "trimmed": TRIMMED_DEMOS,
+             "expert-1006": EXPERT_1006_DEMOS}
+REMAKE = {DEFAULT_DEMOS: "make pusht-demos", AUGMENTED_DEMOS: "make pusht-augmented", TRIMMED_DEMOS: "make pusht-trimmed",
+          EXPERT_1006_DEMOS: "make pusht-expert-1006"}
 
 
 def demo_path(demos: str | os.PathLike | None = None) -> Path:

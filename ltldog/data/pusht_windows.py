@@ -52,10 +52,18 @@ class PolicyWindows:
         cut = min(max(1, int(round((1 - held_out) * n))), n - 1)
         return np.flatnonzero(self.episode_of < cut), np.flatnonzero(self.episode_of >= cut)
 
+    def _steps(self, index: np.ndarray) -> np.ndarray:
+        """(B, horizon) data rows of windows `index`, edge-padded within their episode."""
+        b, e, s = self.rows[np.asarray(index)].T
+        return np.clip(s[:, None] + np.arange(self.horizon), b[:, None], e[:, None] - 1)
+
+    def agent_xy(self, index: np.ndarray) -> np.ndarray:
+        """(B, horizon, 2) agent positions (pixels) at the steps of windows `index`."""
+        return self.data[self._steps(index)][..., PUSHT_FIELDS["agent"]]
+
     def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """(actions (B, horizon, 2), condition (B, n_obs_steps * 20)), normalised, float32."""
-        b, e, s = self.rows[np.asarray(index)].T
-        steps = np.clip(s[:, None] + np.arange(self.horizon), b[:, None], e[:, None] - 1)  # edge padding
+        steps = self._steps(index)
         window = self.normalizer.normalize(self.data[steps]).astype(np.float32)
         actions = window[..., PUSHT_FIELDS["action"]]
         condition = window[:, :self.n_obs_steps, PUSHT_FIELDS["observation"]].reshape(len(steps), -1)

@@ -52,6 +52,10 @@ class Profile:
         steps={"h16": 5000 * _STEPS_PER_EPOCH["h16"], "h192": 200 * _STEPS_PER_EPOCH["h192"]}, batch_size=1024,
         lr={"h16": 1e-4, "h192": 5e-5}, warmup=500, ema_decay=0.9999, ema_every=1, ema_start=0,
         checkpoint_every=5000))
+    # LTLDoG-R's PushT value models (the authors': H16 300 epochs at batch 4096, H192 5 at 2048)
+    policy_value_train: TrainConfig = field(default_factory=lambda: TrainConfig(
+        steps={"h16": 20_000, "h192": 2_000}, batch_size={"h16": 4096, "h192": 2048}, lr={"h16": 2e-4, "h192": 1e-5},
+        warmup=1000, checkpoint_every=2000))
 
     def planner_for(self, maze_name: str) -> PlannerConfig:
         """The planner section resolved for one maze (its `knots` defined)."""
@@ -116,7 +120,9 @@ def _smoke() -> Profile:
                           goals=2, trials=1),
         policy=PolicyConfig(demos="expert", down_dims=(8, 16, 32), step_embed_dim=8, n_diffusion_steps=8),
         policy_train=TrainConfig(steps={"h16": 20, "h192": 20}, batch_size=8, ema_start=0, checkpoint_every=10,
-                                 eval_every=10, eval_batches=1))
+                                 eval_every=10, eval_batches=1),
+        policy_value_train=TrainConfig(steps=20, batch_size=8, ema_start=0, checkpoint_every=10, eval_every=10,
+                                       eval_batches=1))
 
 
 def _laptop() -> Profile:
@@ -147,12 +153,16 @@ def _laptop() -> Profile:
         # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the shipped
         # trimmed set (the base set plus the augmented copies' expert parts: it scores higher
         # than the base set, which scores higher than the augmented set, at this length), H192
-        # on the shipped augmented set; the sizing study is in docs/pusht-policy.md
-        # (benchmarks/pusht_sizing.py).
-        policy=PolicyConfig(demos={"h16": "trimmed", "h192": "augmented"}, down_dims=(32, 64, 128), step_embed_dim=64),
+        # on the shipped 1006-episode expert set (on the 406-episode augmented set its held-out
+        # loss turned up by 10,000 steps at a score of 0.20); the sizing study is in
+        # docs/pusht-policy.md (benchmarks/pusht_sizing.py).
+        policy=PolicyConfig(demos={"h16": "trimmed", "h192": "expert-1006"}, down_dims=(32, 64, 128),
+                            step_embed_dim=64),
         policy_train=TrainConfig(steps={"h16": 18000, "h192": 10000}, batch_size={"h16": 256, "h192": 64}, lr=3e-4,
                                  warmup=500, ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=2000,
-                                 eval_every=2000))
+                                 eval_every=2000),
+        policy_value_train=TrainConfig(steps=6000, batch_size=64, lr=1e-3, warmup=200, ema_start=500,
+                                       checkpoint_every=2000, eval_every=2000))
 
 
 PROFILES = {"smoke": _smoke(), "laptop": _laptop(), "paper": Profile("paper")}

@@ -1,0 +1,184 @@
+"""LTLDoG-R on PushT: the value model over a policy's noisy action windows, its targets, its
+training through the cache, and its guide.
+
+Targets (as the authors', reference/official-code.md §6 and §9) are the formula values of a
+demonstration window's *agent positions* (the states, not the planned actions), under the
+profile's `value.targets` recipe (exact LTLf robustness, near-hard); the network reads the
+window's actions noised by the policy's own schedule, its observations and the formula
+graph, and regresses the target (MSE). `ensure_pusht_value(profile, "h16", formulas)` trains
+(resumably) or loads it; `regressor_guide` guides a policy's replans with it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from .. import __version__
+from ..data.pusht import demo_path, load_demos
+from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PolicyWindows
+from ..envs import pusht
+from ..guidance import Guide, RegressorGuide
+from ..integrity import digest, usable, verified_file
+from ..ltl import Formula, batch_graphs, evaluate, vocabulary
+from ..models.diffusion import GaussianDiffusion, noise_schedule, q_sample
+from ..models.loading import load_weights
+from ..models.policy_value import PolicyValueNet
+from ..paths import artifacts
+from . import seeds
+from .artifacts import build_lock, load_checkpoint
+from .configs import LearnedGuidanceConfig, TargetRecipe, TrainConfig, artifact_identity, config_hash, for_maze
+from .profiles import Profile
+from .pusht_policy import TASKS
+from .train import seeded, train
+from .value_model import window_subset
+
+PROPS = tuple(pusht.REGIONS)
+VALIDATION_WINDOWS = 1024
+
+
+@dataclass(frozen=True)
+class PushTValueSpec:
+    """Everything a PushT value model is a function of (its cache key hashes it; `demos`, the
+    set's name or path, is read through `demos_sha256`)."""
+    task: str
+    demos_sha256: str
+    formulas: tuple[Formula, ...]
+    windows: int
+    recipe: TargetRecipe
+    down_dims: tuple[int, ...]
+    step_embed_dim: int
+    n_diffusion_steps: int
+    pool: str
+    train: TrainConfig
+    seed: int
+    demos: str = field(default="", metadata={"key": False})
+
+
+def pusht_value_spec(profile: Profile, task_name: str, formulas: Sequence[Formula], seed: int = 0) -> PushTValueSpec:
+    """The value model the profile trains for `task_name` ("h16" or "h192") on `formulas`, over
+    the demonstrations its policy for that task trains on."""
+    policy = for_maze(profile.policy, task_name)
+    pool = profile.value.pool if profile.value.pool in ("meanmax", "mean") else "meanmax"
+    return PushTValueSpec(task_name, digest(demo_path(policy.demos))["sha256"], tuple(formulas), profile.value.windows,
+                          profile.value.targets, tuple(policy.down_dims), policy.step_embed_dim,
+                          policy.n_diffusion_steps, pool, for_maze(profile.policy_value_train, task_name), seed,
+                          demos=str(policy.demos))
+
+
+class PushTValueModel(nn.Module):
+    """A PolicyValueNet reading action windows noised by the policy's schedule."""
+
+    def __init__(self, net: PolicyValueNet, n_diffusion_steps: int) -> None:
+        super().__init__()
+        self.net, self.n_diffusion_steps = net, n_diffusion_steps
+        schedule = noise_schedule(n_diffusion_steps)
+        self.register_buffer("sqrt_alphas_cumprod", schedule["sqrt_alphas_cumprod"])
+        self.register_buffer("sqrt_one_minus_alphas_cumprod", schedule["sqrt_one_minus_alphas_cumprod"])
+
+    def graphs(self, formulas: Sequence[Formula]):
+        return batch_graphs(list(formulas), list(PROPS))
+
+    def loss(self, batch, generator=None) -> torch.Tensor:
+        actions, condition, graph, formula, target = batch
+        t = torch.randint(0, self.n_diffusion_steps, (actions.shape[0],), generator=generator)
+        x_t = q_sample(actions, t, torch.randn(actions.shape, generator=generator), self.sqrt_alphas_cumprod,
+                       self.sqrt_one_minus_alphas_cumprod)
+        return F.mse_loss(self.net(x_t, t, condition, self.net.formula(graph)[formula]), target)
+
+
+def build_pusht_value(spec: PushTValueSpec) -> PushTValueModel:
+    task = TASKS[spec.task]
+    net = PolicyValueNet(action_dim=ACTION_DIM, global_cond_dim=task.n_obs_steps * OBS_DIM,
+                         n_formula_features=len(vocabulary(list(PROPS))), down_dims=spec.down_dims,
+                         step_embed_dim=spec.step_embed_dim, pool=spec.pool)
+    return PushTValueModel(net, spec.n_diffusion_steps)
+
+
+def window_targets(windows: PolicyWindows, formulas: Sequence[Formula], index: np.ndarray,
+                   recipe: TargetRecipe = TargetRecipe(), chunk: int = 4096) -> np.ndarray:
+    """(len(index), len(formulas)) float32 formula values of windows' agent positions."""
+    out = np.empty((len(index), len(formulas)), dtype=np.float32)
+    for lo in range(0, len(index), chunk):
+        labels = pusht.label(torch.as_tensor(windows.agent_xy(index[lo:lo + chunk]), dtype=torch.float32))
+        with torch.no_grad():
+            for k, f in enumerate(formulas):
+                out[lo:lo + len(labels), k] = evaluate(f, labels, PROPS, temperature=recipe.temperature,
+                                                       semantics=recipe.semantics).numpy()
+    return out
+
+
+def pusht_value_folder(spec: PushTValueSpec):
+    identity = artifact_identity("ltldog-r-pusht", spec=spec)
+    return artifacts() / "value_models" / f"pusht-{spec.task}-{config_hash(identity)}", identity
+
+
+def ensure_pusht_value(spec: PushTValueSpec, *, progress: bool = True) -> PushTValueModel:
+    """The trained (EMA) value model of `spec`, built through the cache."""
+    folder, identity = pusht_value_folder(spec)
+    final = folder / "model.pt"
+    model = seeded(seeds.stream(spec.seed, "init", "value-pusht", spec.task), lambda: build_pusht_value(spec))
+    with build_lock(folder):
+        if not usable(final):
+            _train(model, spec, identity, folder, progress)
+        load_weights(model, load_checkpoint(final, identity)["ema"])
+    return model.eval()
+
+
+def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder, progress: bool) -> None:
+    task = TASKS[spec.task]
+    windows = PolicyWindows(load_demos(spec.demos or None), task.horizon, task.n_obs_steps, task.n_action_steps)
+    if digest(demo_path(spec.demos or None))["sha256"] != spec.demos_sha256:
+        raise ValueError(f"the demonstrations {spec.demos!r} are not the ones this value model's spec names")
+    train_part, held_part = windows.split()
+    index, held = window_subset(train_part, spec.windows), window_subset(held_part, VALIDATION_WINDOWS)
+    targets = window_targets(windows, spec.formulas, index, spec.recipe)
+    held_targets = window_targets(windows, spec.formulas, held, spec.recipe)
+    graph = model.graphs(spec.formulas)
+
+    def batches(idx: np.ndarray, values: np.ndarray):
+        def draw(rng: np.random.Generator, size: int):
+            w, k = rng.integers(len(idx), size=size), rng.integers(values.shape[1], size=size)
+            actions, condition = windows.batch(idx[w])
+            return actions, condition, graph, torch.from_numpy(k), torch.from_numpy(values[w, k])
+        return draw
+
+    state = train(model, batches(index, targets), lambda m, batch, gen: m.loss(batch, gen), spec.train,
+                  folder / "train.pt", seed=seeds.stream(spec.seed, "train", "value-pusht", spec.task),
+                  meta={"model": identity}, held_out=batches(held, held_targets), progress=progress)
+    with verified_file(folder / "model.pt") as tmp:
+        torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
+                    "held_out_losses": state["held_out_losses"], "steps_per_second": state["steps_per_second"],
+                    "positive_share": float((targets > 0).mean()), "version": __version__}, tmp)
+
+
+@dataclass
+class PolicyRegressorGuide(Guide):
+    """LTLDoG-R for a policy: `RegressorGuide` on the value model, which also reads the
+    observations bound to the policy's network (`GaussianDiffusion.bound`) for each row."""
+    model: PushTValueModel
+    embedding: torch.Tensor  # (B, formula_dim): each batch row's formula
+    settings: LearnedGuidanceConfig
+
+    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
+        observations = diffusion.model.condition
+        value = lambda x, steps, rows: self.model.net(x, steps, observations[rows], self.embedding[rows])  # noqa: E731
+        inner = RegressorGuide(value, scale=self.settings.scale, n_guide_steps=self.settings.n_guide_steps,
+                               t_stopgrad=self.settings.t_stopgrad)
+        return inner.before_step(diffusion, x_t, t, cond)
+
+
+def regressor_guide(model: PushTValueModel, formulas: Sequence[Formula], settings: LearnedGuidanceConfig) -> Guide:
+    """The LTLDoG-R guide of a batch whose row b plans for `formulas[b]`."""
+    unique = list(dict.fromkeys(formulas))
+    with torch.no_grad():
+        embedding = model.net.formula(model.graphs(unique))[torch.tensor([unique.index(f) for f in formulas])]
+    return PolicyRegressorGuide(model, embedding, settings)
+
+
+__all__ = ["PushTValueModel", "PushTValueSpec", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
+           "pusht_value_folder", "pusht_value_spec", "regressor_guide", "window_targets"]

@@ -1,0 +1,62 @@
+"""LTLDoG-R on PushT: the value net's shapes and conditioning, targets from the windows' agent
+positions, training through the cache, and a guide that runs inside the policy's replans."""
+import numpy as np
+import pytest
+import torch
+
+from ltldog.data.pusht import load_demos
+from ltldog.data.pusht_windows import PolicyWindows
+from ltldog.envs import pusht
+from ltldog.experiments import pusht_value
+from ltldog.experiments.configs import LearnedGuidanceConfig
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.pusht_ltl import avoidance_formulas
+from ltldog.ltl import check, parse
+from ltldog.models.policy_value import PolicyValueNet
+
+
+def test_the_value_net_reads_actions_observations_and_formula():
+    torch.manual_seed(0)
+    net = PolicyValueNet(action_dim=2, global_cond_dim=40, n_formula_features=12, down_dims=(8, 16), step_embed_dim=8,
+                         hidden=16)
+    x, t, obs, emb = torch.randn(3, 16, 2), torch.tensor([0, 5, 9]), torch.randn(3, 40), torch.randn(3, 32)
+    out = net(x, t, obs, emb)
+    assert out.shape == (3,)
+    for changed in ((x + 1, t, obs, emb), (x, t, obs + 1, emb), (x, t, obs, emb + 1)):
+        assert not torch.allclose(net(*changed), out)
+    with pytest.raises(ValueError, match="pool"):
+        PolicyValueNet(action_dim=2, global_cond_dim=40, n_formula_features=12, pool="flatten")
+
+
+def test_targets_are_the_formula_values_of_the_windows_agent_positions():
+    windows = PolicyWindows(load_demos(), 16, 2, 8)
+    index = np.arange(0, len(windows), 97)
+    formulas = [parse("G !p0"), parse("F p0")]
+    targets = pusht_value.window_targets(windows, formulas, index)
+    inside = pusht.label(torch.as_tensor(windows.agent_xy(index))).numpy() > 0
+    for k, f in enumerate(formulas):
+        np.testing.assert_array_equal(targets[:, k] > 0, check(f, inside, list(pusht_value.PROPS)))
+    assert 0 < (targets[:, 0] > 0).mean() < 1  # some windows visit p0 (it sits on the goal), some do not
+
+
+def test_a_value_model_trains_once_and_guides_the_policy(tmp_path, monkeypatch):
+    from ltldog.experiments.pusht_policy import ensure_policy
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    formulas = avoidance_formulas()
+    spec = pusht_value.pusht_value_spec(smoke, "h16", formulas)
+    model = pusht_value.ensure_pusht_value(spec, progress=False)
+    saved = torch.load(pusht_value.pusht_value_folder(spec)[0] / "model.pt", weights_only=True)
+    assert len(saved["losses"]) == 20 and saved["held_out_losses"]
+    monkeypatch.setattr(pusht_value, "_train", lambda *a, **k: pytest.fail("trained twice"))
+    pusht_value.ensure_pusht_value(spec, progress=False)
+    policy = ensure_policy(smoke, "h16", progress=False)
+    settings = LearnedGuidanceConfig(scale=1.0, n_guide_steps=2, t_stopgrad=0)
+    with torch.no_grad():
+        model.net.head[-1].bias.fill_(-10.0)  # every prediction negative: the guide must act
+    guide = pusht_value.regressor_guide(model, [formulas[0], formulas[5]], settings)
+    history = pusht.lowdim_obs(np.stack([pusht.initial_state(s, "ltl") for s in (100000, 100001)])[:, None].repeat(2, 1))
+    plain = policy.act(history, None, generator=torch.Generator().manual_seed(0))
+    guided = policy.act(history, guide, generator=torch.Generator().manual_seed(0))
+    assert guided.shape == plain.shape and np.isfinite(guided).all() and not np.allclose(guided, plain)

@@ -22,14 +22,16 @@
 #
 # Methods: `diffusion_policy` (unguided); `ltldog_s` (the true region radii, the exact LTLf
 # evaluator); `ltldog_s_authors` (the authors' guide: their DTL evaluator, their 5 x scale 1
-# and the radius their gradient pass inflates to about 230 px). `reading="authors"` reads the
-# pair formulas as the authors' file parses (`(G !pi) & !pj`).
+# and the radius their gradient pass inflates to about 230 px); `ltldog_r` (a value model over
+# the noisy action window and the observations, trained on the 10 formulas' values of the
+# demonstration windows' agent positions). `reading="authors"` reads the pair formulas as the
+# authors' file parses (`(G !pi) & !pj`).
 
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
 device = "cpu"  # where the policy samples, e.g. "cuda"
-methods = ["diffusion_policy", "ltldog_s", "ltldog_s_authors"]
+methods = ["diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_s_authors"]
 reading = "intended"  # the pair formulas: "intended" G (!pi & !pj), or "authors" (G !pi) & !pj
 n_starts = None  # test starts; None: the profile's
 
@@ -44,7 +46,7 @@ import numpy as np
 import pandas as pd
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_ltl import PUSHT_METHODS, avoidance_formulas, method_trials, table_rows
+from ltldog.experiments.pusht_ltl import avoidance_formulas, method_trials, pusht_guidance, table_rows
 from ltldog.experiments.pusht_policy import ensure_policy
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
@@ -54,7 +56,8 @@ n = n_starts or P.evaluation.pusht_starts
 starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed + n))
 formulas = avoidance_formulas(reading)
 policy = ensure_policy(P, "h16", seed, device=device, progress=False)
-trials = {m: method_trials(policy, m, PUSHT_METHODS[m], formulas, starts, set_name=f"avoid-{reading}", seed=seed)
+trials = {m: method_trials(policy, m, pusht_guidance(m, P, "h16", formulas, seed), formulas, starts,
+                          set_name=f"avoid-{reading}", seed=seed)
           for m in methods}
 for m, t in trials.items():
     print(f"{m}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s per episode")

@@ -29,8 +29,9 @@ from ..envs import pusht
 from ..guidance import PosteriorGuide
 from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, evaluate
 from ..paths import artifacts
-from .configs import config_hash
+from .configs import LearnedGuidanceConfig, config_hash
 from .pusht_policy import DiffusionPolicy, run_episodes
+from .pusht_value import PushTValueSpec, ensure_pusht_value, pusht_value_spec, regressor_guide
 from .trials import cached_trials
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -98,15 +99,44 @@ class PushTGuidance:
     recompute: bool = False
 
 
-# The methods of Tables II and IV. LTLDoG-S's scale with the true radii: the margin 1 - d / r
-# changes about (high - low) / 2 / r ~ 8-12 per normalised unit, against ~1 for the authors'
-# 230-px circles, so their scale 1 is about 0.1 here (chosen on starts outside the test set:
-# docs/pusht-ltl.md).
-PUSHT_METHODS: dict[str, PushTGuidance | None] = {
-    "diffusion_policy": None,
-    "ltldog_s": PushTGuidance(scale=0.1, n_guide_steps=5),
-    "ltldog_s_authors": PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors"),
-}
+@dataclass(frozen=True)
+class PushTLearned:
+    """LTLDoG-R on PushT: the value model (`pusht_value.PushTValueSpec`) and the guide's settings."""
+    value: PushTValueSpec
+    guide: LearnedGuidanceConfig
+
+
+# LTLDoG-S's scale with the true radii: the margin 1 - d / r changes about (high - low) / 2 / r
+# ~ 8-12 per normalised unit of a target, against ~1 for the authors' 230-px circles, so their
+# scale 1 is about 0.1 here (the sweep on starts outside the test set: docs/pusht-ltl.md).
+POSTERIOR = {"ltldog_s": PushTGuidance(scale=0.1, n_guide_steps=5),
+             "ltldog_s_authors": PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors")}
+LEARNED = LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2)  # the authors': 5 repeats (H16 scale 1)
+PUSHT_METHODS = ("diffusion_policy", *POSTERIOR, "ltldog_r")
+
+
+def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
+                   seed: int = 0) -> PushTGuidance | PushTLearned | None:
+    """What `method` guides with on PushT task `task_name` (None: unguided); LTLDoG-R's value
+    model trains on `training_formulas`."""
+    if method not in PUSHT_METHODS:
+        raise ValueError(f"unknown PushT method {method!r}; known: {list(PUSHT_METHODS)}")
+    if method == "diffusion_policy":
+        return None
+    if method in POSTERIOR:
+        return POSTERIOR[method]
+    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed), LEARNED)
+
+
+def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,
+                 *, progress: bool = False):
+    """The guide of a batch whose row b plans for `formulas[b]` (None: unguided)."""
+    if guidance is None:
+        return None
+    if isinstance(guidance, PushTGuidance):
+        return posterior_guide(policy, formulas, guidance)
+    model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
+    return regressor_guide(model, formulas, guidance.guide)
 
 
 def posterior_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], settings: PushTGuidance) -> PosteriorGuide:
@@ -125,13 +155,14 @@ def verdicts(states: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.nd
 
 
 def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
-                   guidance: PushTGuidance | None, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
+                   guidance: PushTGuidance | PushTLearned | None, seed: int = 0,
+                   progress: bool = False) -> dict[str, np.ndarray]:
     """Every (formula, start) pair as one episode, all stepped together (formula-major):
     {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode.
     `guidance` None: the unguided policy (its episodes do not depend on the formula)."""
     rows = [(i, s) for i in range(len(formulas)) for s in starts]
     per_row = [formulas[i] for i, _ in rows]
-    guide = None if guidance is None else posterior_guide(policy, per_row, guidance)
+    guide = method_guide(policy, per_row, guidance, progress=progress)
     run = run_episodes(policy, [s for _, s in rows], seed=seed, guide=None if guide is None else (lambda k: guide),
                        progress=progress)
     sat = verdicts(run["states"], per_row)
@@ -144,7 +175,8 @@ TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_s
 TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "score": "score"}
 
 
-def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance | None, formulas: Sequence[Formula],
+def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance | PushTLearned | None,
+                  formulas: Sequence[Formula],
                   starts: Sequence[int], *, set_name: str, seed: int = 0, progress: bool = False) -> pd.DataFrame:
     """`episode_trials` of one method, cached under `<artifacts>/trials` by the policy's
     identity, the guidance, the formulas, the starts and the seed."""
@@ -184,6 +216,6 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
     return float(np.mean(per_start)), float(np.std(per_start))
 
 
-__all__ = ["N_TRAIN_TEMPORAL", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "authors_margins", "avoidance_formulas",
-           "episode_trials", "method_trials", "over_starts", "posterior_guide", "table_rows", "target_value",
+__all__ = ["N_TRAIN_TEMPORAL", "POSTERIOR", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "PushTLearned",
+           "authors_margins", "avoidance_formulas", "episode_trials", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "table_rows", "target_value",
            "temporal_formulas", "verdicts"]

@@ -108,11 +108,16 @@ class PushTLearned:
 
 # LTLDoG-S's scale with the true radii: the margin 1 - d / r changes about (high - low) / 2 / r
 # ~ 8-12 per normalised unit of a target, against ~1 for the authors' 230-px circles, so their
-# scale 1 is about 0.1 here (the sweep on starts outside the test set: docs/pusht-ltl.md).
-POSTERIOR = {"ltldog_s": PushTGuidance(scale=0.1, n_guide_steps=5),
-             "ltldog_s_authors": PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors")}
-LEARNED = LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2)  # the authors': 5 repeats (H16 scale 1)
-PUSHT_METHODS = ("diffusion_policy", *POSTERIOR, "ltldog_r")
+# scales (H16 1, H192 2) are about 0.1 and 0.2 here (the sweep on starts outside the test set:
+# docs/pusht-ltl.md). Keyed by (method, task).
+POSTERIOR = {("ltldog_s", "h16"): PushTGuidance(scale=0.1, n_guide_steps=5),
+             ("ltldog_s", "h192"): PushTGuidance(scale=0.2, n_guide_steps=5),
+             ("ltldog_s_authors", "h16"): PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors"),
+             ("ltldog_s_authors", "h192"): PushTGuidance(scale=2.0, n_guide_steps=5, semantics="dtl",
+                                                         radius="authors")}
+LEARNED = {"h16": LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),  # the authors': 5 x scale 1
+           "h192": LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}  # 5 x scale 2
+PUSHT_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r")
 
 
 def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
@@ -123,9 +128,9 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
         raise ValueError(f"unknown PushT method {method!r}; known: {list(PUSHT_METHODS)}")
     if method == "diffusion_policy":
         return None
-    if method in POSTERIOR:
-        return POSTERIOR[method]
-    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed), LEARNED)
+    if (method, task_name) in POSTERIOR:
+        return POSTERIOR[method, task_name]
+    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed), LEARNED[task_name])
 
 
 def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,

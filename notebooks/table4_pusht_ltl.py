@@ -1,0 +1,95 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Table IV: temporal formulas on PushT
+#
+# Paper, Sec. V, Table IV: the Diffusion Policy of H192 plans one open-loop sequence of 191
+# actions from each of the authors' 50 test starts, under each of the 36 Until formulas over
+# the four regions (LTL2Action's Until_1_2_1_1, e.g. `!p1 U (p0 & (!p2 U p3))`): the first 30
+# are the training set (LTLDoG-R's value model trains on them), the last 6 held out.
+# Satisfaction is judged on the executed agent positions (exact LTLf, and the authors' reading
+# DTL >= 0); the score is the episode's highest reward. Each cell is the mean +- std over
+# starts of the per-start mean over a set's formulas.
+#
+# Methods: `diffusion_policy` (unguided); `ltldog_s` (the true radii, exact LTLf);
+# `ltldog_r` (the value model over the noisy action window and the observations);
+# `ltldog_s_authors` (their DTL, their 5 x scale 2, their inflated radius; optional).
+
+# %% tags=["parameters"]
+profile = "laptop"
+seed = 0
+device = "cpu"  # where the policy samples, e.g. "cuda"
+methods = ["diffusion_policy", "ltldog_s", "ltldog_r"]
+n_starts = None  # test starts; None: the profile's
+
+# %%
+from ltldog.experiments.parameters import check_parameters
+
+check_parameters(globals())  # a mistyped papermill parameter or an unknown profile stops here
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.pusht_ltl import method_trials, pusht_guidance, table_rows, temporal_formulas
+from ltldog.experiments.pusht_policy import ensure_policy
+from ltldog.experiments.report import save_figure
+from ltldog.paths import RESULTS
+
+P = get_profile(profile)
+n = n_starts or P.evaluation.pusht_starts
+starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed + n))
+train_set, held_out = temporal_formulas()
+policy = ensure_policy(P, "h192", seed, device=device, progress=False)
+sets = {"train": train_set, "test": held_out}
+trials = {(m, name): method_trials(policy, m, pusht_guidance(m, P, "h192", train_set, seed), formulas, starts,
+                                   set_name=f"until-{name}", seed=seed)
+          for m in methods for name, formulas in sets.items()}
+for (m, name), t in trials.items():
+    print(f"{m}, {name}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s per episode")
+
+# %% [markdown]
+# ## The table, beside the paper's
+
+# %%
+PAPER = {"diffusion_policy": (22.9, 30.7), "ltldog_s": (28.2, 43.0), "ltldog_r": (69.3, 66.0)}  # train / test
+rows = [row for (m, name), t in trials.items()
+        for row in table_rows(t, method=m, formulas=name, seed=seed, task="h192")]
+table = pd.DataFrame(rows)
+RESULTS.mkdir(exist_ok=True)
+table.to_csv(RESULTS / f"table4_pusht_ltl_{profile}.csv", index=False)
+cells = table.assign(cell=[f"{m:.1f} +- {s:.1f}" if metric != "score" else f"{m:.3f} +- {s:.3f}"
+                           for m, s, metric in zip(table["mean"], table["std"], table["metric"])])
+shown = cells.pivot(index="method", columns=["formulas", "metric"], values="cell").reindex(methods)
+shown[("paper", "satisfaction train / test")] = [f"{PAPER[m][0]} / {PAPER[m][1]}" if m in PAPER else "-"
+                                                 for m in shown.index]
+shown
+
+# %% [markdown]
+# ## Satisfaction per formula
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.2), gridspec_kw={"width_ratios": [5, 1]}, sharey=True)
+width = 0.8 / len(methods)
+for ax, (name, formulas) in zip(axes, sets.items()):
+    for k, m in enumerate(methods):
+        t = trials[m, name]
+        per_formula = 100 * t.groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))
+        ax.bar(np.arange(len(formulas)) + (k - (len(methods) - 1) / 2) * width, per_formula, width, label=m)
+    ax.set_title(f"{name} formulas ({len(formulas)})")
+    ax.set_xlabel("formula")
+axes[0].set_ylabel("satisfaction % (exact)")
+axes[0].set_ylim(0, 100)
+axes[0].legend(fontsize=8, ncol=len(methods))
+fig.tight_layout()
+save_figure(fig, f"table4_pusht_ltl_{profile}")

@@ -11,6 +11,14 @@ from ltldog.experiments.pusht_policy import ensure_policy
 from ltldog.ltl import authors_formulas, check, parse
 
 
+@pytest.fixture(autouse=True, scope="module")
+def own_artifacts(tmp_path_factory):
+    """The smoke policy these tests train lives in a cache of their own, not the repository's."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("LTLDOG_ARTIFACTS", str(tmp_path_factory.mktemp("artifacts")))
+        yield
+
+
 def visits(*cells: str, steps: int = 6) -> np.ndarray:
     """A bool trace (steps, 4): region `cells[k]` true at step k + 1 (nothing at step 0)."""
     trace = np.zeros((steps, 4), dtype=bool)

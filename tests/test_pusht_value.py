@@ -42,7 +42,7 @@ def test_targets_are_the_formula_values_of_the_windows_agent_positions():
 def test_a_value_model_trains_once_and_guides_the_policy(tmp_path, monkeypatch):
     from ltldog.experiments.pusht_policy import ensure_policy
 
-    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))  # the value model and the smoke policy
     smoke = get_profile("smoke")
     formulas = avoidance_formulas()
     spec = pusht_value.pusht_value_spec(smoke, "h16", formulas)

@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -34,6 +34,7 @@ help:
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make table2            Table II: avoidance on PushT (H16, closed loop)"
 	@echo "make table4            Table IV: temporal formulas on PushT (H192, open loop)"
+	@echo "make fig-pusht-ltl     PushT frames of the three methods under an avoidance and a temporal formula"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make room-planners     the same for the rooms' planners (make table5)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
@@ -180,6 +181,9 @@ table2: results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb
 results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
 table4: results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb
 
+results/notebooks/fig_pusht_ltl_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
+fig-pusht-ltl: results/notebooks/fig_pusht_ltl_$(PROFILE).ipynb
+
 # One HTML page of PROFILE's executed notebooks, figures embedded (results/report.html for laptop).
 REPORT := results/report$(if $(filter-out laptop,$(PROFILE)),_$(PROFILE)).html
 report: $(STAMP)
@@ -191,9 +195,9 @@ readme: $(STAMP)
 
 # Every notebook at the smoke profile (what CI runs through the test suite).
 smoke:
-	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table4 table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
+	$(MAKE) PROFILE=smoke fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
-all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table4 table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
+all: fig-maze2d-world planner-check table3 fig-maze2d-ltl fig-horizon fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table9 table6 fig-maze2d-avoidance table-generalisation table5
 
 clean-venv:
 	rm -rf $(VENV)

@@ -100,3 +100,19 @@ def pusht_strip(states: np.ndarray, n_frames: int = 6, *, title: str | None = No
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def pusht_grid(episodes: dict[str, np.ndarray], n_frames: int = 6, *, title: str | None = None):
+    """One row of `n_frames` evenly spaced frames per labelled episode (states (T, 5)), with the
+    agent's path so far and the regions."""
+    fig, axes = plt.subplots(len(episodes), n_frames, figsize=(1.9 * n_frames, 2.0 * len(episodes)), squeeze=False)
+    for row, (label, states) in zip(axes, episodes.items()):
+        states = np.asarray(states)
+        idx = np.linspace(0, len(states) - 1, n_frames).round().astype(int)
+        for ax, i in zip(row, idx):
+            draw_pusht(states[i], states[: i + 1, :2], ax=ax, title=f"step {i}")
+        row[0].set_ylabel(label, fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -159,21 +159,27 @@ def verdicts(states: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.nd
             "dtl": (evaluate(list(formulas), margins, PROPS, semantics="dtl") >= 0).numpy()}
 
 
+def guided_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seeds: Sequence[int], *,
+                    guidance: PushTGuidance | PushTLearned | None, seed: int = 0,
+                    progress: bool = False) -> dict[str, np.ndarray]:
+    """`run_episodes` from starts `seeds`, row b guided by `formulas[b]`, with each row's
+    verdicts added ("sat_exact", "sat_dtl")."""
+    guide = method_guide(policy, formulas, guidance, progress=progress)
+    run = run_episodes(policy, seeds, seed=seed, guide=None if guide is None else (lambda k: guide), progress=progress)
+    sat = verdicts(run["states"], formulas)
+    return {**run, "sat_exact": sat["exact"], "sat_dtl": sat["dtl"]}
+
+
 def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
                    guidance: PushTGuidance | PushTLearned | None, seed: int = 0,
                    progress: bool = False) -> dict[str, np.ndarray]:
     """Every (formula, start) pair as one episode, all stepped together (formula-major):
-    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode.
-    `guidance` None: the unguided policy (its episodes do not depend on the formula)."""
+    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode."""
     rows = [(i, s) for i in range(len(formulas)) for s in starts]
-    per_row = [formulas[i] for i, _ in rows]
-    guide = method_guide(policy, per_row, guidance, progress=progress)
-    run = run_episodes(policy, [s for _, s in rows], seed=seed, guide=None if guide is None else (lambda k: guide),
-                       progress=progress)
-    sat = verdicts(run["states"], per_row)
+    run = guided_episodes(policy, [formulas[i] for i, _ in rows], [s for _, s in rows], guidance=guidance,
+                          seed=seed, progress=progress)
     return {"formula": np.array([i for i, _ in rows]), "start": np.array([s for _, s in rows]),
-            "score": run["score"], "sat_exact": sat["exact"], "sat_dtl": sat["dtl"],
-            "seconds_sampling": run["seconds_sampling"]}
+            **{k: run[k] for k in ("score", "sat_exact", "sat_dtl", "seconds_sampling")}}
 
 
 TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling")
@@ -222,5 +228,5 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
 
 
 __all__ = ["N_TRAIN_TEMPORAL", "POSTERIOR", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "PushTLearned",
-           "authors_margins", "avoidance_formulas", "episode_trials", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "table_rows", "target_value",
+           "authors_margins", "avoidance_formulas", "episode_trials", "guided_episodes", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "table_rows", "target_value",
            "temporal_formulas", "verdicts"]

@@ -28,6 +28,7 @@ OUTPUTS = {  # notebook -> (result CSVs, figures) it writes at the smoke profile
                          ["fig_pusht_policy_h16_0_smoke.png", "fig_pusht_policy_h192_0_smoke.png"]),
     "table2_pusht_avoidance": (["table2_pusht_avoidance_smoke.csv"],
                                ["table2_pusht_avoidance_smoke.png", "table2_pusht_avoidance_smoke.pdf"]),
+    "fig_pusht_ltl": ([], ["fig_pusht_ltl_avoid_smoke.png", "fig_pusht_ltl_temporal_smoke.png"]),
     "table4_pusht_ltl": (["table4_pusht_ltl_smoke.csv"], ["table4_pusht_ltl_smoke.png", "table4_pusht_ltl_smoke.pdf"]),
 }
 

@@ -32,7 +32,7 @@ from ..paths import artifacts
 from .configs import LearnedGuidanceConfig, config_hash
 from .pusht_policy import DiffusionPolicy, run_episodes
 from .pusht_value import PushTValueSpec, ensure_pusht_value, pusht_value_spec, regressor_guide
-from .trials import cached_trials
+from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
 READINGS = ("intended", "authors")
@@ -208,16 +208,10 @@ def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance 
 
 def table_rows(trials: pd.DataFrame, **labels) -> list[dict]:
     """Tidy rows (DESIGN.md's schema, env "pusht") of one method's trials: satisfaction
-    (exact, and the authors' reading) in percent and the score, each mean +- std over starts."""
-    data = {k: trials[k].to_numpy() for k in trials.columns}
-    rows = []
-    for column, metric in TABLE_METRICS.items():
-        unit = 100.0 if column.startswith("sat") else 1.0
-        mean, std = over_starts(data, column)
-        rows.append({"env": "pusht", "method": labels.get("method"), "formulas": labels.get("formulas"), "metric": metric, "mean": unit * mean, "std": unit * std,
-                     "n_groups": len(np.unique(data["start"])),
-                     **{k: v for k, v in labels.items() if k not in ("method", "formulas")}})
-    return rows
+    (exact, and the authors' reading) in percent and the score, each mean +- std over starts
+    (`trials.group_rows` with the start as the group)."""
+    metrics = {metric: trials[column].to_numpy() for column, metric in TABLE_METRICS.items()}
+    return group_rows(metrics, trials["start"].to_numpy(), env="pusht", **labels)
 
 
 def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, float]:

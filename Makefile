@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -37,6 +37,7 @@ help:
 	@echo "make fig-pusht-ltl     PushT frames of the three methods under an avoidance and a temporal formula"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make room-planners     the same for the rooms' planners (make table5)"
+	@echo "make pusht-policies    the same for the two PushT policies (make fig-pusht-policy, table2, table4)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
 	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; H16 trains on it)"
@@ -72,6 +73,11 @@ planners: $(STAMP)
 # The same for the two rooms' planners (make table5 restores them).
 room-planners: $(STAMP)
 	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS) --mazes lab office
+
+# The same for the two PushT Diffusion Policies (H16, H192): trained in two one-thread
+# processes, scored on the 50 test starts, shipped; make fig-pusht-policy / table2 / table4 restore them.
+pusht-policies: $(STAMP)
+	SDL_VIDEODRIVER=dummy $(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS) --policies h16 h192
 
 # The committed PushT base set (ltldog/data/assets/pusht_expert.zarr.zip); resumable.
 pusht-demos: $(STAMP)

@@ -2,7 +2,7 @@
 training time, per network size, batch and learning rate.
 
     python benchmarks/pusht_sizing.py TASK [--policy F=V ...] [--train F=V ...]
-        [--every 2000] [--minutes 30] [--starts 50] [--sampling 100 16] [--first STEPS]
+        [--every 2000] [--minutes 30] [--starts 50] [--sampling 100 16] [--first STEPS] [--start STEPS]
     e.g. ... h16 --policy demos='"expert"' down_dims='(32,64,128)' --train batch_size=256 lr=3e-4
 
 The laptop profile with the named policy / policy_train fields changed trains in steps of
@@ -50,6 +50,8 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=50)
     ap.add_argument("--sampling", type=int, nargs="*", default=[], help="reverse steps tried on the last length")
     ap.add_argument("--first", type=int, default=0, help="print rows from this length on (shorter ones: cached)")
+    ap.add_argument("--start", type=int, default=0,
+                    help="first length trained (it goes on from the longest shorter cached run, e.g. the profile's)")
     args = ap.parse_args()
     policy_fields, train_fields = parse_fields(args.policy), parse_fields(args.train)
     base = get_profile("laptop").override(policy=policy_fields, policy_train=train_fields)
@@ -65,7 +67,7 @@ def main() -> None:
     at = lambda steps: base.override(policy_train={  # noqa: E731
         "steps": {**base.policy_train.steps, args.task: steps}, "checkpoint_every": args.every,
         "eval_every": args.every})
-    spent, steps = 0.0, 0
+    spent, steps = 0.0, max(0, args.start - args.every)
     while spent < 60 * args.minutes:
         steps += args.every
         policy = ensure_policy(at(steps), args.task, progress=False)

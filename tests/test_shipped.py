@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from ltldog.envs import pusht
 from ltldog.experiments import planner as planner_module
 from ltldog.experiments import shipped
 from ltldog.experiments.configs import SamplingConfig
@@ -127,3 +128,39 @@ def test_a_fresh_cache_finds_the_shipped_laptop_planners_and_trains_nothing(maze
     plans = dataclasses.replace(planner, sampling=SamplingConfig(sampling_steps=4)).plan(
         random_starts(planner.maze, 2, seed=0), seed=0)  # the 16-bit copy samples finite plans
     assert np.isfinite(plans).all()
+
+
+def test_ship_policies_trains_scores_and_shelves_and_a_fresh_cache_restores_it(tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_policy
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")  # ship_policies switches it off; restored after the test
+    monkeypatch.setattr(shipped, "WEIGHTS", tmp_path / "weights")
+    entry = shipped.ship_policies("smoke", ["h192"], workers=1, command="make pusht-policies PROFILE=smoke")["h192"]
+    folder, identity = pusht_policy.policy_folder(SMOKE, "h192")
+    assert entry["file"] == f"{folder.name}.pt" and entry["identity"] == identity
+    assert 0 <= entry["checks"]["score"] <= 1 and entry["checks"]["trained_here"] is True
+    original = pusht_policy.ensure_policy(SMOKE, "h192", progress=False)
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "fresh"))
+    monkeypatch.setattr(pusht_policy, "train", no_training)
+    restored = pusht_policy.ensure_policy(SMOKE, "h192", progress=False)
+    for a, b in zip(original.diffusion.parameters(), restored.diffusion.parameters()):
+        torch.testing.assert_close(b, a.half().float(), rtol=0, atol=0)
+    assert restored.normalizer.state_dict().keys() == original.normalizer.state_dict().keys()
+
+
+@pytest.mark.parametrize("task", ["h16", "h192"])
+def test_a_fresh_cache_finds_the_shipped_laptop_policies_and_trains_nothing(task, tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_policy
+
+    laptop = get_profile("laptop")
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setenv("LTLDOG_SHIPPED", "1")
+    monkeypatch.setattr(pusht_policy, "train", no_training)
+    folder, identity = pusht_policy.policy_folder(laptop, task)
+    assert shipped.shelved(folder.name) is not None, f"no shipped weights for the laptop {task} policy: make pusht-policies"
+    policy = pusht_policy.ensure_policy(laptop, task, progress=False)
+    policy.sampling_steps = 4
+    history = pusht.lowdim_obs(pusht_policy.start_snapshots([100000])[:, None, [0, 1, 4, 5, 6]].repeat(2, 1))
+    assert policy.identity == identity and np.isfinite(policy.act(history, generator=torch.Generator().manual_seed(0))).all()

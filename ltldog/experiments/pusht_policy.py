@@ -1,8 +1,9 @@
 """Diffusion Policy on PushT: the cached policy, its seam and the batched closed / open-loop runner.
 
-`ensure_policy(profile, "h16")` trains (resumably, through the artifact cache, with the one
-training loop; a longer run of the same config goes on from a shorter one's checkpoint) or
-loads the profile's policy for a task.
+`ensure_policy(profile, "h16")` loads the profile's policy for a task from the artifact
+cache, else restores its shipped 16-bit weights (`ltldog/weights/`, `make pusht-policies`),
+else trains it (resumably, with the one training loop; a longer run of the same config goes
+on from a shorter one's checkpoint).
 
 `DiffusionPolicy.act(history)` samples action sequences (B, horizon, 2) in pixels for a batch
 of observation histories (B, n_obs_steps, 20) through the one reverse loop (guides plug in as
@@ -35,7 +36,7 @@ from ..models.conditional_unet import ConditionalUnet1D
 from ..models.diffusion import GaussianDiffusion
 from ..models.loading import load_weights
 from ..paths import artifacts
-from . import seeds
+from . import seeds, shipped
 from .artifacts import build_lock, load_checkpoint
 from .configs import PolicyConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
@@ -127,12 +128,13 @@ def policy_folder(profile: Profile, task_name: str, seed: int = 0, demos: str | 
 
 def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str | None = None,
                   device: str | torch.device = "cpu", progress: bool = True) -> DiffusionPolicy:
-    """The profile's trained Diffusion Policy for `task_name`, trained (resumably) if missing."""
+    """The profile's trained Diffusion Policy for `task_name`: restored from the shipped weights
+    when their key matches (`shipped`), else trained (resumably) if missing."""
     folder, identity = policy_folder(profile, task_name, seed, demos)
     task, config = TASKS[task_name], for_maze(profile.policy, task_name)
     final = folder / "model.pt"
     with build_lock(folder):
-        if not usable(final):
+        if not usable(final) and not (shipped.enabled() and shipped.restore(folder)):
             windows = PolicyWindows(load_demos(demos or config.demos), task.horizon, task.n_obs_steps, task.n_action_steps)
             train_index, held_out = windows.split()
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))

@@ -167,13 +167,50 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
     return out
 
 
+def ship_policies(profile_name: str, tasks: Sequence[str], *, workers: int, command: str,
+                  note: str = "") -> dict[str, dict]:
+    """Train the profile's PushT policies for `tasks` ("h16", "h192") without shipped weights
+    (missing cache entries only), score each on the profile's test starts and put it on the
+    shipped shelf; returns {task: its manifest entry}."""
+    from .build import build
+    from .profiles import get_profile
+    from .pusht_policy import cached_episodes, ensure_policy, policy_folder
+
+    os.environ["LTLDOG_SHIPPED"] = "0"  # inherited by the build's worker processes
+    tic = time.perf_counter()
+    built = build(profile_name, [f"policy:{t}" for t in tasks], workers=workers)
+    minutes = (time.perf_counter() - tic) / 60
+    profile, out = get_profile(profile_name), {}
+    first = profile.evaluation.pusht_first_seed
+    for task in tasks:
+        policy = ensure_policy(profile, task, progress=False)
+        run = cached_episodes(policy, list(range(first, first + profile.evaluation.pusht_starts)))
+        trained_here = f"policy:{task}" in built
+        checks = {"score": round(float(run["score"].mean()), 3), "score_std": round(float(run["score"].std()), 3),
+                  "success": round(100 * float(run["success"].mean()), 1), "starts": len(run["score"]),
+                  "training_minutes": round(policy.identity["train"]["steps"] / policy.training["steps_per_second"] / 60, 1),
+                  "build_minutes": round(minutes, 1), "trained_here": trained_here}
+        path = shelve(policy_folder(profile, task)[0] / "model.pt", checks=checks, command=command,
+                      note="" if trained_here else note)
+        out[task] = {"file": path.name, **manifest()[path.name]}
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description="Train, check and ship the planners of a profile (ltldog/weights/).")
+    ap = argparse.ArgumentParser(description="Train, check and ship the planners (or PushT policies) of a "
+                                             "profile (ltldog/weights/).")
     ap.add_argument("--profile", default="laptop")
     ap.add_argument("--mazes", nargs="+", default=["umaze", "medium", "large"], help="Maze2d mazes or rooms")
+    ap.add_argument("--policies", nargs="+", choices=["h16", "h192"], help="PushT policies instead of planners")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--note", default="", help="the manifest's note on models found trained in the cache")
     args = ap.parse_args(argv)
+    if args.policies:
+        command = f"make pusht-policies PROFILE={args.profile}"
+        for task, entry in ship_policies(args.profile, args.policies, workers=args.workers, command=command,
+                                         note=args.note).items():
+            print(f"{task}: {entry['checks']} -> ltldog/weights/{entry['file']} ({entry['size'] / 1e6:.1f} MB)")
+        return
     target = "room-planners" if set(args.mazes) <= set(ROOMS) else "planners"
     command = f"make {target} PROFILE={args.profile}"
     for maze_name, entry in ship_planners(args.profile, args.mazes, workers=args.workers, command=command,
@@ -185,4 +222,4 @@ if __name__ == "__main__":
     main()
 
 
-__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "shelved", "warm_start"]
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start"]

@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
-TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4
 
 .PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
@@ -181,10 +181,11 @@ table-generalisation: results/notebooks/table_generalisation_$(PROFILE).ipynb
 results/notebooks/table5_rooms_$(PROFILE).ipynb: | artifacts-table5
 table5: results/notebooks/table5_rooms_$(PROFILE).ipynb
 
-results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
+# The PushT tables: every method's episodes first, one method per one-thread process, guided ones first.
+results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb: | artifacts-table2
 table2: results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb
 
-results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
+results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb: | artifacts-table4
 table4: results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb
 
 results/notebooks/fig_pusht_ltl_$(PROFILE).ipynb: | artifacts-fig-pusht-policy

@@ -46,19 +46,14 @@ import numpy as np
 import pandas as pd
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_ltl import avoidance_formulas, method_trials, pusht_guidance, table_rows
-from ltldog.experiments.pusht_policy import ensure_policy
+from ltldog.experiments.pusht_ltl import set_trials, table_rows, trial_set
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 
 P = get_profile(profile)
-n = n_starts or P.evaluation.pusht_starts
-starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed + n))
-formulas = avoidance_formulas(reading)
-policy = ensure_policy(P, "h16", seed, device=device, progress=False)
-trials = {m: method_trials(policy, m, pusht_guidance(m, P, "h16", formulas, seed), formulas, starts,
-                          set_name=f"avoid-{reading}", seed=seed)
-          for m in methods}
+trial = trial_set(P, "avoid", reading=reading, n_starts=n_starts)  # the 10 formulas x the test starts, H16
+formulas = trial.formulas
+trials = {m: set_trials(P, trial, m, seed, device=device) for m in methods}
 for m, t in trials.items():
     print(f"{m}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s per episode")
 

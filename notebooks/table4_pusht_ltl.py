@@ -41,20 +41,13 @@ import numpy as np
 import pandas as pd
 
 from ltldog.experiments.profiles import get_profile
-from ltldog.experiments.pusht_ltl import method_trials, pusht_guidance, table_rows, temporal_formulas
-from ltldog.experiments.pusht_policy import ensure_policy
+from ltldog.experiments.pusht_ltl import set_trials, table_rows, trial_set
 from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 
 P = get_profile(profile)
-n = n_starts or P.evaluation.pusht_starts
-starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed + n))
-train_set, held_out = temporal_formulas()
-policy = ensure_policy(P, "h192", seed, device=device, progress=False)
-sets = {"train": train_set, "test": held_out}
-trials = {(m, name): method_trials(policy, m, pusht_guidance(m, P, "h192", train_set, seed), formulas, starts,
-                                   set_name=f"until-{name}", seed=seed)
-          for m in methods for name, formulas in sets.items()}
+sets = {name: trial_set(P, f"until-{name}", n_starts=n_starts) for name in ("train", "test")}  # 30 / 6 formulas, H192
+trials = {(m, name): set_trials(P, trial, m, seed, device=device) for m in methods for name, trial in sets.items()}
 for (m, name), t in trials.items():
     print(f"{m}, {name}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s per episode")
 
@@ -81,7 +74,8 @@ shown
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.2), gridspec_kw={"width_ratios": [5, 1]}, sharey=True)
 width = 0.8 / len(methods)
-for ax, (name, formulas) in zip(axes, sets.items()):
+for ax, (name, trial) in zip(axes, sets.items()):
+    formulas = trial.formulas
     for k, m in enumerate(methods):
         t = trials[m, name]
         per_formula = 100 * t.groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))

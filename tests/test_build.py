@@ -12,7 +12,9 @@ def test_jobs_are_checked():
     assert build.parse_job("regressor:umaze") == ("regressor", "umaze", None)  # the profile's pool
     assert build.parse_job("avoid:large:mean") == ("avoid", "large", "mean")
     assert build.parse_job("policy:h192") == ("policy", "h192", None)
-    for bad in ("planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
+    assert build.parse_job("trials:until-test:ltldog_r") == ("trials", "until-test", "ltldog_r")
+    for bad in ("trials:avoid", "trials:until:ltldog_s", "trials:avoid:ltldog_x", "trials:avoid:ltldog_s:mean",
+                "planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
                 "planner:umaze:mean", "regressor:umaze:meanmax:x", "policy:h32", "policy:umaze", "policy:h16:mean"):
         with pytest.raises(ValueError, match="bad job"):
             build.parse_job(bad)
@@ -94,3 +96,23 @@ def test_make_lab_allows_root_only_for_root():
                          capture_output=True, text=True, check=True).stdout
     (line,) = [l for l in out.splitlines() if "jupyter lab" in l]
     assert ("--allow-root" in line) == (os.getuid() == 0)
+
+
+def test_pusht_trials_build_in_workers_guided_first_and_the_table_reads_them(tmp_path, monkeypatch):
+    """`make table2`'s artifacts step steps each method's episodes once, where the notebook finds them."""
+    from ltldog.experiments import pusht_ltl
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    jobs = ["trials:until-test:diffusion_policy", "trials:until-test:ltldog_s"]
+    assert sorted(jobs, key=lambda j: -build.cost(smoke, j))[0].endswith("ltldog_s")  # guided first
+    assert max(build.cost(smoke, j) for j in jobs) < 0 < build.cost(smoke, "policy:h192")  # after the policies
+    assert sorted(build.build("smoke", jobs, workers=2)) == sorted(jobs)
+    trial = pusht_ltl.trial_set(smoke, "until-test")
+    assert len(trial.formulas) == 6 and trial.task == "h192" and len(trial.training) == 30
+    monkeypatch.setattr(pusht_ltl, "episode_trials", lambda *a, **k: pytest.fail("stepped again"))
+    for job in jobs:
+        frame = pusht_ltl.set_trials(smoke, trial, job.split(":")[2])
+        assert len(frame) == 6 * len(trial.starts) and frame["score"].between(0, 1).all()
+        assert build.artifact_path(smoke, job).exists()
+    assert build.build("smoke", jobs) == {}

@@ -13,7 +13,10 @@ Jobs are KIND:MAZE[:POOL] (MAZE a Maze2d maze, or for data and planner jobs a ro
 `ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
-`value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192. A table's jobs are the planners and value models of every method its notebook
+`value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192; or trials:SET:METHOD, one
+PushT method's episodes on a trial set of `pusht_ltl.TRIAL_SETS` (its value model trained
+first where the method has one: a guided PushT column costs about an hour of one core at
+`laptop`, so the PushT tables run their methods in parallel too). A table's jobs are the planners and value models of every method its notebook
 runs by default; `table3-pooling` adds the value models of Table III's optional pooling
 ablation (`ltldog_r_meanpool`: POOL mean).
 """
@@ -34,7 +37,7 @@ from ..models.regressor import POOLS
 from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy")
+KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials")
 POLICY_TASKS = ("h16", "h192")
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
@@ -43,6 +46,8 @@ TABLES = {
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
     "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
+    "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_s_authors")],
+    "table4": [f"trials:until-{name}:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r") for name in ("train", "test")],
 }
 
 
@@ -50,6 +55,13 @@ TABLES = {
 def parse_job(spec: str) -> tuple[str, str, str | None]:
     """KIND:MAZE[:POOL] -> (kind, maze, pool); pool None: the profile's."""
     parts = spec.split(":")
+    if parts[0] == "trials":
+        from .pusht_ltl import PUSHT_METHODS, TRIAL_SETS
+
+        if len(parts) != 3 or parts[1] not in TRIAL_SETS or parts[2] not in PUSHT_METHODS:
+            raise ValueError(f"bad job {spec!r}: a trials job is trials:SET:METHOD with SET in {TRIAL_SETS} "
+                             f"and METHOD in {PUSHT_METHODS}")
+        return "trials", parts[1], parts[2]
     kind, maze_name, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
     if kind == "policy" and len(parts) == 2:
         if maze_name not in POLICY_TASKS:
@@ -97,6 +109,10 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
         from .pusht_policy import policy_folder
 
         return policy_folder(profile, maze_name, seed)[0] / "model.pt"
+    if kind == "trials":
+        from .pusht_ltl import set_trials_path, trial_set
+
+        return set_trials_path(profile, trial_set(profile, maze_name), pool, seed)
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return dataset_folder(profile, maze_name, seed)
@@ -107,10 +123,12 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
 
 def cost(profile: Profile, spec: str) -> float:
     """Relative training cost (optimiser steps x knots), to start the longest jobs first."""
-    kind, maze_name, _ = parse_job(spec)
+    kind, maze_name, pool = parse_job(spec)
     if kind == "policy":  # per window: about 12 knots of a planner at H16, 40 at H192 (docs/pusht-policy.md)
         train = for_maze(profile.policy_train, maze_name)
         return train.steps * train.batch_size / 64 * {"h16": 12, "h192": 40}[maze_name]
+    if kind == "trials":  # after any policy (a trials job waits for its policy), guided columns first
+        return -1.0 / (1 + pool.startswith("ltldog_s") + (pool == "ltldog_r") / 2)
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
@@ -130,6 +148,12 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
         from .pusht_policy import ensure_policy
 
         ensure_policy(get_profile(profile_name), maze_name, seed, progress=progress)
+        return time.perf_counter() - tic
+    if kind == "trials":
+        from .pusht_ltl import set_trials, trial_set
+
+        profile = get_profile(profile_name)
+        set_trials(profile, trial_set(profile, maze_name), pool, seed, progress=progress)
         return time.perf_counter() - tic
     profile = job_profile(get_profile(profile_name), maze_name)
     if kind == "data":

@@ -186,16 +186,24 @@ TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_s
 TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "score": "score"}
 
 
+def trials_path(policy_identity: dict, sampling_steps: int | None, method: str,
+                guidance: PushTGuidance | PushTLearned | None, formulas: Sequence[Formula], starts: Sequence[int],
+                *, set_name: str, seed: int = 0):
+    """Where `method_trials` caches one method's trials: keyed by the policy's identity and
+    sampling steps, the guidance, the formulas, the starts and the seed."""
+    key = config_hash({"policy": policy_identity, "sampling_steps": sampling_steps, "guidance": guidance,
+                       "formulas": [str(f) for f in formulas], "starts": [int(s) for s in starts], "seed": seed})
+    return artifacts() / "trials" / f"pusht-{set_name}-{method}-{key}.csv"
+
+
 def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance | PushTLearned | None,
                   formulas: Sequence[Formula],
                   starts: Sequence[int], *, set_name: str, seed: int = 0, progress: bool = False) -> pd.DataFrame:
-    """`episode_trials` of one method, cached under `<artifacts>/trials` by the policy's
-    identity, the guidance, the formulas, the starts and the seed."""
+    """`episode_trials` of one method, cached at `trials_path`."""
     if policy.identity is None:
         raise ValueError("method_trials: the policy has no cache identity (build it with ensure_policy)")
-    key = config_hash({"policy": policy.identity, "sampling_steps": policy.sampling_steps, "guidance": guidance,
-                       "formulas": [str(f) for f in formulas], "starts": [int(s) for s in starts], "seed": seed})
-    path = artifacts() / "trials" / f"pusht-{set_name}-{method}-{key}.csv"
+    path = trials_path(policy.identity, policy.sampling_steps, method, guidance, formulas, starts,
+                       set_name=set_name, seed=seed)
     path.parent.mkdir(parents=True, exist_ok=True)
 
     def make() -> pd.DataFrame:
@@ -204,6 +212,54 @@ def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance 
 
     return cached_trials(path, make, n_rows=len(formulas) * len(starts), columns=TRIAL_COLUMNS,
                          rebuild=f"delete {path.name} to step its episodes again")
+
+
+@dataclass(frozen=True)
+class TrialSet:
+    """The episodes of one PushT table's column: `formulas` from `starts` with the policy of
+    `task`; LTLDoG-R's value model trains on `training`."""
+    name: str
+    task: str
+    formulas: tuple[Formula, ...]
+    training: tuple[Formula, ...]
+    starts: tuple[int, ...]
+
+
+TRIAL_SETS = ("avoid", "until-train", "until-test")  # Table II; Table IV's training and held-out formulas
+
+
+def trial_set(profile, name: str, *, reading: str = "intended", n_starts: int | None = None) -> TrialSet:
+    """Trial set `name` of `TRIAL_SETS` at `profile` (the test starts: `n_starts`, default the
+    profile's); "avoid" names itself after the pair formulas' `reading`."""
+    if name not in TRIAL_SETS:
+        raise ValueError(f"unknown PushT trial set {name!r}; known: {list(TRIAL_SETS)}")
+    first = profile.evaluation.pusht_first_seed
+    starts = tuple(range(first, first + (n_starts or profile.evaluation.pusht_starts)))
+    if name == "avoid":
+        formulas = tuple(avoidance_formulas(reading))
+        return TrialSet(f"avoid-{reading}", "h16", formulas, formulas, starts)
+    train, held_out = temporal_formulas()
+    return TrialSet(name, "h192", tuple(train if name == "until-train" else held_out), tuple(train), starts)
+
+
+def set_trials_path(profile, trial: TrialSet, method: str, seed: int = 0):
+    """`trials_path` of `method` on `trial` at `profile`, without loading the policy."""
+    from .configs import for_maze
+    from .pusht_policy import policy_folder
+
+    guidance = pusht_guidance(method, profile, trial.task, trial.training, seed)
+    return trials_path(policy_folder(profile, trial.task, seed)[1], for_maze(profile.policy, trial.task).sampling_steps,
+                       method, guidance, trial.formulas, trial.starts, set_name=trial.name, seed=seed)
+
+
+def set_trials(profile, trial: TrialSet, method: str, seed: int = 0, *, device: str | torch.device = "cpu",
+               progress: bool = False) -> pd.DataFrame:
+    """`method_trials` of `method` on `trial` with the profile's policy for its task."""
+    from .pusht_policy import ensure_policy
+
+    policy = ensure_policy(profile, trial.task, seed, device=device, progress=False)
+    return method_trials(policy, method, pusht_guidance(method, profile, trial.task, trial.training, seed),
+                         trial.formulas, trial.starts, set_name=trial.name, seed=seed, progress=progress)
 
 
 def table_rows(trials: pd.DataFrame, **labels) -> list[dict]:
@@ -221,6 +277,6 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
     return float(np.mean(per_start)), float(np.std(per_start))
 
 
-__all__ = ["N_TRAIN_TEMPORAL", "POSTERIOR", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "PushTLearned",
-           "authors_margins", "avoidance_formulas", "episode_trials", "guided_episodes", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "table_rows", "target_value",
+__all__ = ["N_TRAIN_TEMPORAL", "POSTERIOR", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "PushTLearned", "TRIAL_SETS", "TrialSet",
+           "authors_margins", "avoidance_formulas", "episode_trials", "guided_episodes", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
            "temporal_formulas", "verdicts"]

@@ -89,6 +89,12 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
                   f"`results/fig_pusht_policy_{profile}.csv`), beside the paper's Diffusion Policy rows", ""]
         lines += _markdown(["task", "score", "success %"], _policy_rows(pd.read_csv(policy), paper_table("II"),
                                                                          paper_table("IV")))
+    avoid_pusht = Path(results) / f"table2_pusht_avoidance_{profile}.csv"
+    if avoid_pusht.exists():
+        lines += ["", "**Table II** (PushT avoidance, H16 closed loop, 10 formulas x the 50 test starts; "
+                  f"`results/table2_pusht_avoidance_{profile}.csv`)", ""]
+        lines += _markdown(["method", "satisfaction %", "score"], _pusht_avoid_rows(pd.read_csv(avoid_pusht),
+                                                                                   paper_table("II")))
     rooms = Path(results) / f"table5_rooms_{profile}.csv"
     if rooms.exists():
         lines += ["", "**Table V and its appendix table** (the rooms in simulation, exact LTLf, all formula kinds; "
@@ -114,6 +120,18 @@ def _room_rows(ours: pd.DataFrame, robot: pd.DataFrame, simulated: pd.DataFrame)
                                _value(simulated, env=room, method=m, formulas="avoid", metric="planning_sat")),
                          _cell(at("planning_sat_path", "temporal"),
                                _value(simulated, env=room, method=m, formulas="temporal", metric="planning_sat"))])
+    return rows
+
+
+def _pusht_avoid_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[str]]:
+    """Per method: satisfaction (the authors' reading) and score, the paper's in brackets."""
+    names = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_authors": "LTLDoG-S, the authors' guide"}
+    rows = []
+    for m in ours["method"].unique():
+        paper_score = _value(paper, method=m, metric="score")
+        score = f"{_value(ours, method=m, metric='score'):.3f}" + ("" if math.isnan(paper_score) else f" ({paper_score:.3f})")
+        rows.append([names.get(m, m), _cell(_value(ours, method=m, metric="satisfaction_dtl"),
+                                            _value(paper, method=m, metric="rollout_sat")), score])
     return rows
 
 

@@ -25,7 +25,7 @@ from ltldog.experiments.pusht_policy import ensure_policy
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--method", default="ltldog_s", choices=["ltldog_s", "ltldog_s_authors", "ltldog_r"])
+    ap.add_argument("--method", default="ltldog_s", choices=["ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions"])
     ap.add_argument("--scales", type=float, nargs="+", default=[0.02, 0.05, 0.1, 0.2])
     ap.add_argument("--steps", type=int, default=5, help="guide repeats per reverse step")
     ap.add_argument("--starts", type=int, default=10)

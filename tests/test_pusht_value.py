@@ -39,6 +39,23 @@ def test_targets_are_the_formula_values_of_the_windows_agent_positions():
     assert 0 < (targets[:, 0] > 0).mean() < 1  # some windows visit p0 (it sits on the goal), some do not
 
 
+def test_action_targets_read_the_planned_targets_and_leave_the_authors_key_alone():
+    windows = PolicyWindows(load_demos(), 16, 2, 8)
+    index = np.arange(0, len(windows), 97)
+    formulas = [parse("G !p0")]
+    targets = pusht_value.window_targets(windows, formulas, index, of="actions")
+    planned = pusht.label(torch.as_tensor(windows.action_xy(index))).numpy() > 0
+    np.testing.assert_array_equal(targets[:, 0] > 0, check(formulas[0], planned, list(pusht_value.PROPS)))
+    assert not np.array_equal(windows.action_xy(index), windows.agent_xy(index))  # the targets lead the agent
+    smoke = get_profile("smoke")
+    states = pusht_value.pusht_value_spec(smoke, "h16", formulas)
+    actions = pusht_value.pusht_value_spec(smoke, "h16", formulas, targets_of="actions")
+    assert "targets_of" not in str(pusht_value.pusht_value_folder(states)[1])  # the authors' key as before
+    assert pusht_value.pusht_value_folder(actions)[0] != pusht_value.pusht_value_folder(states)[0]
+    with pytest.raises(ValueError, match="targets_of"):
+        pusht_value.pusht_value_spec(smoke, "h16", formulas, targets_of="plans")
+
+
 def test_a_value_model_trains_once_and_guides_the_policy(tmp_path, monkeypatch):
     from ltldog.experiments.pusht_policy import ensure_policy
 

@@ -61,6 +61,10 @@ class PolicyWindows:
         """(B, horizon, 2) agent positions (pixels) at the steps of windows `index`."""
         return self.data[self._steps(index)][..., PUSHT_FIELDS["agent"]]
 
+    def action_xy(self, index: np.ndarray) -> np.ndarray:
+        """(B, horizon, 2) actions (the agent's target positions, pixels) at the steps of windows `index`."""
+        return self.data[self._steps(index)][..., PUSHT_FIELDS["action"]]
+
     def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """(actions (B, horizon, 2), condition (B, n_obs_steps * 20)), normalised, float32."""
         steps = self._steps(index)

@@ -117,7 +117,7 @@ POSTERIOR = {("ltldog_s", "h16"): PushTGuidance(scale=0.1, n_guide_steps=5),
                                                          radius="authors")}
 LEARNED = {"h16": LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),  # the authors': 5 x scale 1
            "h192": LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}  # 5 x scale 2
-PUSHT_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r")
+PUSHT_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions")
 
 
 def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
@@ -130,7 +130,9 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
         return None
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
-    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed), LEARNED[task_name])
+    targets_of = "actions" if method == "ltldog_r_actions" else "states"  # the project's variant: what guidance moves
+    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of),
+                        LEARNED[task_name])
 
 
 def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,

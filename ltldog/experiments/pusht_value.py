@@ -57,17 +57,25 @@ class PushTValueSpec:
     train: TrainConfig
     seed: int
     demos: str = field(default="", metadata={"key": False})
+    # what the targets read: "states", the window's executed agent positions (the authors'), or
+    # "actions", its planned targets (what guidance moves; the project's variant `ltldog_r_actions`)
+    targets_of: str = field(default="states", metadata={"key": "unless_default"})
+
+    def __post_init__(self) -> None:
+        if self.targets_of not in ("states", "actions"):
+            raise ValueError(f"PushTValueSpec.targets_of must be 'states' or 'actions', got {self.targets_of!r}")
 
 
-def pusht_value_spec(profile: Profile, task_name: str, formulas: Sequence[Formula], seed: int = 0) -> PushTValueSpec:
+def pusht_value_spec(profile: Profile, task_name: str, formulas: Sequence[Formula], seed: int = 0, *,
+                     targets_of: str = "states") -> PushTValueSpec:
     """The value model the profile trains for `task_name` ("h16" or "h192") on `formulas`, over
-    the demonstrations its policy for that task trains on."""
+    the demonstrations its policy for that task trains on, its targets read from `targets_of`."""
     policy = for_maze(profile.policy, task_name)
     pool = profile.value.pool if profile.value.pool in ("meanmax", "mean") else "meanmax"
     return PushTValueSpec(task_name, digest(demo_path(policy.demos))["sha256"], tuple(formulas), profile.value.windows,
                           profile.value.targets, tuple(policy.down_dims), policy.step_embed_dim,
                           policy.n_diffusion_steps, pool, for_maze(profile.policy_value_train, task_name), seed,
-                          demos=str(policy.demos))
+                          demos=str(policy.demos), targets_of=targets_of)
 
 
 class PushTValueModel(nn.Module):
@@ -100,11 +108,13 @@ def build_pusht_value(spec: PushTValueSpec) -> PushTValueModel:
 
 
 def window_targets(windows: PolicyWindows, formulas: Sequence[Formula], index: np.ndarray,
-                   recipe: TargetRecipe = TargetRecipe(), chunk: int = 4096) -> np.ndarray:
-    """(len(index), len(formulas)) float32 formula values of windows' agent positions."""
+                   recipe: TargetRecipe = TargetRecipe(), chunk: int = 4096, of: str = "states") -> np.ndarray:
+    """(len(index), len(formulas)) float32 formula values of windows' agent positions (`of`
+    "states") or planned targets ("actions")."""
     out = np.empty((len(index), len(formulas)), dtype=np.float32)
+    positions = windows.agent_xy if of == "states" else windows.action_xy
     for lo in range(0, len(index), chunk):
-        labels = pusht.label(torch.as_tensor(windows.agent_xy(index[lo:lo + chunk]), dtype=torch.float32))
+        labels = pusht.label(torch.as_tensor(positions(index[lo:lo + chunk]), dtype=torch.float32))
         with torch.no_grad():
             for k, f in enumerate(formulas):
                 out[lo:lo + len(labels), k] = evaluate(f, labels, PROPS, temperature=recipe.temperature,
@@ -136,8 +146,8 @@ def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder,
         raise ValueError(f"the demonstrations {spec.demos!r} are not the ones this value model's spec names")
     train_part, held_part = windows.split()
     index, held = window_subset(train_part, spec.windows), window_subset(held_part, VALIDATION_WINDOWS)
-    targets = window_targets(windows, spec.formulas, index, spec.recipe)
-    held_targets = window_targets(windows, spec.formulas, held, spec.recipe)
+    targets = window_targets(windows, spec.formulas, index, spec.recipe, of=spec.targets_of)
+    held_targets = window_targets(windows, spec.formulas, held, spec.recipe, of=spec.targets_of)
     graph = model.graphs(spec.formulas)
 
     def batches(idx: np.ndarray, values: np.ndarray):

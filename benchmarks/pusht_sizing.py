@@ -63,7 +63,7 @@ def main() -> None:
     print("| steps | training minutes (cumulative) | windows seen | last-50 loss | held-out loss | reverse steps | "
           "score (mean +- std) | success % | sampling s / episode | evaluation s |\n"
           "|---|---|---|---|---|---|---|---|---|---|")
-    starts = list(range(base.evaluation.pusht_first_seed, base.evaluation.pusht_first_seed + args.starts))
+    starts = base.evaluation.pusht_seeds(args.starts)
     at = lambda steps: base.override(policy_train={  # noqa: E731
         "steps": {**base.policy_train.steps, args.task: steps}, "checkpoint_every": args.every,
         "eval_every": args.every})

@@ -43,7 +43,7 @@ from ltldog.paths import RESULTS
 from ltldog.plots import pusht_strip
 
 P = get_profile(profile)
-starts = list(range(P.evaluation.pusht_first_seed, P.evaluation.pusht_first_seed + P.evaluation.pusht_starts))
+starts = P.evaluation.pusht_seeds()
 runs = {}
 for name in TASKS:
     policy = ensure_policy(P, name, seed, device=device, progress=False)

@@ -127,8 +127,8 @@ def cost(profile: Profile, spec: str) -> float:
     if kind == "policy":  # per window: about 12 knots of a planner at H16, 40 at H192 (docs/pusht-policy.md)
         train = for_maze(profile.policy_train, maze_name)
         return train.steps * train.batch_size / 64 * {"h16": 12, "h192": 40}[maze_name]
-    if kind == "trials":  # after any policy (a trials job waits for its policy), guided columns first
-        return -1.0 / (1 + pool.startswith("ltldog_s") + (pool == "ltldog_r") / 2)
+    if kind == "trials":  # after any policy (a trials job waits for its policy); a guided column
+        return -1.0 if pool == "diffusion_policy" else -0.5  # costs 3-4x an unguided one, so it starts first
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100

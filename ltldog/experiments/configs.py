@@ -281,6 +281,10 @@ class EvalConfig:
     pusht_starts: int = 50
     pusht_first_seed: int = 100_000
 
+    def pusht_seeds(self, n: int | None = None) -> list[int]:
+        """The first `n` PushT test starts' seeds (default: `pusht_starts` of them)."""
+        return list(range(self.pusht_first_seed, self.pusht_first_seed + (n or self.pusht_starts)))
+
 
 def for_maze(config: C, maze_name: str) -> C:
     """`config` with every per-maze dict field (nested configs too) replaced by its value for

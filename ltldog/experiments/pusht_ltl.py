@@ -235,8 +235,7 @@ def trial_set(profile, name: str, *, reading: str = "intended", n_starts: int | 
     profile's); "avoid" names itself after the pair formulas' `reading`."""
     if name not in TRIAL_SETS:
         raise ValueError(f"unknown PushT trial set {name!r}; known: {list(TRIAL_SETS)}")
-    first = profile.evaluation.pusht_first_seed
-    starts = tuple(range(first, first + (n_starts or profile.evaluation.pusht_starts)))
+    starts = tuple(profile.evaluation.pusht_seeds(n_starts))
     if name == "avoid":
         formulas = tuple(avoidance_formulas(reading))
         return TrialSet(f"avoid-{reading}", "h16", formulas, formulas, starts)

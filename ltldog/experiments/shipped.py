@@ -181,10 +181,9 @@ def ship_policies(profile_name: str, tasks: Sequence[str], *, workers: int, comm
     built = build(profile_name, [f"policy:{t}" for t in tasks], workers=workers)
     minutes = (time.perf_counter() - tic) / 60
     profile, out = get_profile(profile_name), {}
-    first = profile.evaluation.pusht_first_seed
     for task in tasks:
         policy = ensure_policy(profile, task, progress=False)
-        run = cached_episodes(policy, list(range(first, first + profile.evaluation.pusht_starts)))
+        run = cached_episodes(policy, profile.evaluation.pusht_seeds())
         trained_here = f"policy:{task}" in built
         checks = {"score": round(float(run["score"].mean()), 3), "score_std": round(float(run["score"].std()), 3),
                   "success": round(100 * float(run["success"].mean()), 1), "starts": len(run["score"]),

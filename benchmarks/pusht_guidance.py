@@ -1,13 +1,18 @@
-"""Choosing LTLDoG's guidance scale on PushT, on starts outside the test set.
+"""Choosing LTLDoG's guidance on PushT (scale, and the closed loop's replan schedule), on
+starts outside the test set.
 
     python benchmarks/pusht_guidance.py [--method ltldog_s] [--scales 0.02 0.05 0.1 0.2]
         [--steps 5] [--starts 10] [--first-seed 200000] [--profile laptop]
+        [--task h16|h192] [--every 1] [--replan 48:0.5 96:0.5] [--unguided]
 
-The laptop profile's H16 policy plans every avoidance formula from `--starts` starts drawn
-as the test starts are (`initial_state(seed, "ltl")`) but from seeds `--first-seed` on, far
-from the authors' test seeds 100000-100049; one markdown row per scale: satisfaction of the
-executed agent positions (exact, the authors' reading), the score, and the sampling seconds
-per episode. LTLDoG-R's value model is the one Table II uses (trained through the cache).
+The profile's policy for `--task` (H16: the 10 avoidance formulas; H192: every `--every`-th of
+the 30 training Until formulas) plans each formula from `--starts` starts drawn as the test
+starts are (`initial_state(seed, "ltl")`) but from seeds `--first-seed` on, far from the
+authors' test seeds 100000-100049. One markdown row per setting: satisfaction of the executed
+agent positions (exact, the authors' reading), the score, sampling seconds and denoiser rows
+per episode. `--replan PERIOD:DEPTH` adds, per scale, the closed loop with formula progression
+(`pusht_replan`: a replan every PERIOD actions, warm-started at DEPTH of the diffusion steps).
+LTLDoG-R's value model is the one the tables use (trained through the cache).
 """
 from __future__ import annotations
 
@@ -19,43 +24,64 @@ import torch
 
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.pusht_ltl import (
-    PushTGuidance, PushTLearned, avoidance_formulas, episode_trials, over_starts, pusht_guidance)
+    OPEN_LOOP_METHODS, PushTClosedLoop, PushTGuidance, PushTLearned, avoidance_formulas, episode_trials, over_starts,
+    pusht_guidance, temporal_formulas)
 from ltldog.experiments.pusht_policy import ensure_policy
+from ltldog.experiments.pusht_replan import PushTReplan
+from ltldog.experiments.replan import EvaluationCounter
+
+
+def scaled(base, scale: float, steps: int):
+    """`base` guidance at another scale and number of repeats."""
+    if isinstance(base, PushTGuidance):
+        return dataclasses.replace(base, scale=scale, n_guide_steps=steps)
+    return PushTLearned(base.value, dataclasses.replace(base.guide, scale=scale, n_guide_steps=steps))
+
+
+def replan_config(text: str) -> PushTReplan:
+    period, depth = text.split(":")
+    return PushTReplan(period=int(period), warm_depth=float(depth))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--method", default="ltldog_s", choices=["ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions"])
+    ap.add_argument("--method", default="ltldog_s", choices=[m for m in OPEN_LOOP_METHODS if m != "diffusion_policy"])
     ap.add_argument("--scales", type=float, nargs="+", default=[0.02, 0.05, 0.1, 0.2])
     ap.add_argument("--steps", type=int, default=5, help="guide repeats per reverse step")
     ap.add_argument("--starts", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=200_000)
     ap.add_argument("--profile", default="laptop")
+    ap.add_argument("--task", default="h16", choices=["h16", "h192"])
+    ap.add_argument("--every", type=int, default=1, help="H192: every k-th training formula")
+    ap.add_argument("--replan", type=replan_config, nargs="*", default=[], metavar="PERIOD:DEPTH")
+    ap.add_argument("--no-open-loop", action="store_true", help="only the --replan rows")
     ap.add_argument("--unguided", action="store_true", help="also a row for the unguided policy")
     args = ap.parse_args()
     profile = get_profile(args.profile)
-    policy = ensure_policy(profile, "h16", progress=False)
-    formulas = avoidance_formulas()
+    policy = ensure_policy(profile, args.task, progress=False)
+    training = avoidance_formulas() if args.task == "h16" else temporal_formulas()[0]
+    formulas = training[::args.every]
     starts = list(range(args.first_seed, args.first_seed + args.starts))
-    base = pusht_guidance(args.method, profile, "h16", formulas)
-    print(f"{args.method} on {len(formulas)} avoidance formulas x {len(starts)} starts from seed {args.first_seed}, "
+    base = pusht_guidance(args.method, profile, args.task, training)
+    print(f"{args.method} on {args.task}: {len(formulas)} formulas x {len(starts)} starts from seed {args.first_seed}, "
           f"{torch.get_num_threads()} torch threads\n")
-    print("| method | scale | repeats | satisfaction % (exact) | satisfaction % (authors' reading) | score | "
-          "sampling s / episode |\n|---|---|---|---|---|---|---|")
-    settings = [(None, None)] if args.unguided else []
+    print("| method | scale | repeats | replan (period : depth) | satisfaction % (exact) | satisfaction % (authors' "
+          "reading) | score | sampling s / episode | denoiser rows / episode |\n|---|---|---|---|---|---|---|---|---|")
+    settings = [("diffusion_policy", None, None)] if args.unguided else []
     for scale in args.scales:
-        if isinstance(base, PushTGuidance):
-            settings.append((scale, dataclasses.replace(base, scale=scale, n_guide_steps=args.steps)))
-        else:
-            settings.append((scale, PushTLearned(base.value, dataclasses.replace(base.guide, scale=scale,
-                                                                               n_guide_steps=args.steps))))
-    for scale, guidance in settings:
+        guidance = scaled(base, scale, args.steps)
+        settings += [] if args.no_open_loop else [(args.method, scale, guidance)]
+        settings += [(f"{args.method}_replan", scale, PushTClosedLoop(guidance, r)) for r in args.replan]
+    for name, scale, guidance in settings:
+        counter = EvaluationCounter(policy)
         trials = episode_trials(policy, formulas, starts, guidance=guidance)
+        counter.close()
         cells = [over_starts(trials, k) for k in ("sat_exact", "sat_dtl", "score")]
-        print(f"| {args.method if guidance else 'diffusion_policy'} | {scale if scale else '-'} | "
-              f"{args.steps if guidance else '-'} | {100 * cells[0][0]:.1f} +- {100 * cells[0][1]:.1f} | "
-              f"{100 * cells[1][0]:.1f} | {cells[2][0]:.3f} +- {cells[2][1]:.3f} | "
-              f"{np.mean(trials['seconds_sampling']):.2f} |", flush=True)
+        schedule = f"{guidance.replan.period} : {guidance.replan.warm_depth}" if isinstance(guidance, PushTClosedLoop) else "-"
+        print(f"| {name} | {scale or '-'} | {args.steps if guidance else '-'} | {schedule} | "
+              f"{100 * cells[0][0]:.1f} +- {100 * cells[0][1]:.1f} | {100 * cells[1][0]:.1f} | "
+              f"{cells[2][0]:.3f} +- {cells[2][1]:.3f} | {np.mean(trials['seconds_sampling']):.2f} | "
+              f"{counter.rows / len(trials['score']):.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,10 @@
 # Methods: `diffusion_policy` (unguided); `ltldog_s` (the true radii, exact LTLf);
 # `ltldog_r` (the value model over the noisy action window and the observations);
 # `ltldog_s_authors` (their DTL, their 5 x scale 2, their inflated radius; optional).
+# Beyond the paper, `ltldog_s_replan` and `ltldog_r_replan` execute the same guides closed loop:
+# a replan every 48 actions from the state reached, with each formula progressed by the
+# positions already executed (the guide sees only what remains; a decided formula is planned
+# unguided), warm-started from the rest of the previous plan at half depth.
 
 # %% tags=["parameters"]
 profile = "laptop"
@@ -49,7 +53,8 @@ P = get_profile(profile)
 sets = {name: trial_set(P, f"until-{name}", n_starts=n_starts) for name in ("train", "test")}  # 30 / 6 formulas, H192
 trials = {(m, name): set_trials(P, trial, m, seed, device=device) for m in methods for name, trial in sets.items()}
 for (m, name), t in trials.items():
-    print(f"{m}, {name}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s per episode")
+    cost = f", {t['evaluations'].iloc[0]:.0f} denoiser rows" if "evaluations" in t else ""
+    print(f"{m}, {name}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s{cost} per episode")
 
 # %% [markdown]
 # ## The table, beside the paper's

@@ -31,6 +31,7 @@ from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, eval
 from ..paths import artifacts
 from .configs import LearnedGuidanceConfig, config_hash
 from .pusht_policy import DiffusionPolicy, run_episodes
+from .pusht_replan import PushTReplan, progressed_episodes
 from .pusht_value import PushTValueSpec, ensure_pusht_value, pusht_value_spec, regressor_guide
 from .trials import cached_trials, group_rows
 
@@ -71,16 +72,16 @@ def authors_margins(xy: torch.Tensor, action: Normalizer) -> torch.Tensor:
 
 
 def target_value(policy: DiffusionPolicy, formulas: Sequence[Formula], *, semantics: str = "ltlf",
-                 radius: str = "true", temperature: float = 1e-3):
+                 radius: str = "true", temperature: float = 1e-3, window: slice = slice(None)):
     """`value(x0, rows)`: normalised action sequences (n, H, 2) -> (n,) soft value of each row's
-    formula (`formulas[rows]`) over the planned targets, for `PosteriorGuide`."""
+    formula (`formulas[rows]`) over the planned targets in `window` of the horizon, for `PosteriorGuide`."""
     if radius not in RADII:
         raise ValueError(f"radius must be one of {RADII}, got {radius!r}")
     action = policy.normalizer["action"]
 
     def value(x0: torch.Tensor, rows: torch.Tensor | None = None) -> torch.Tensor:
         chosen = list(formulas) if rows is None else [formulas[i] for i in rows.tolist()]
-        xy = action.unnormalize(x0, clip=False)
+        xy = action.unnormalize(x0[:, window], clip=False)
         labels = pusht.label(xy) if radius == "true" else authors_margins(xy, action)
         return evaluate(chosen, labels, PROPS, temperature=temperature, semantics=semantics)
 
@@ -117,17 +118,35 @@ POSTERIOR = {("ltldog_s", "h16"): PushTGuidance(scale=0.1, n_guide_steps=5),
                                                          radius="authors")}
 LEARNED = {"h16": LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),  # the authors': 5 x scale 1
            "h192": LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}  # 5 x scale 2
-PUSHT_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions")
+# the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
+# depth; H16 keeps its 8-action receding horizon and adds progression
+REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
+OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions")
+REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan")
+PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
+
+
+@dataclass(frozen=True)
+class PushTClosedLoop:
+    """A guide executed with replanning and formula progression (`pusht_replan`)."""
+    guidance: PushTGuidance | PushTLearned
+    replan: PushTReplan
+
+
+Guidance = PushTGuidance | PushTLearned | PushTClosedLoop | None  # what a method guides with (None: unguided)
 
 
 def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
-                   seed: int = 0) -> PushTGuidance | PushTLearned | None:
+                   seed: int = 0) -> Guidance:
     """What `method` guides with on PushT task `task_name` (None: unguided); LTLDoG-R's value
     model trains on `training_formulas`."""
     if method not in PUSHT_METHODS:
         raise ValueError(f"unknown PushT method {method!r}; known: {list(PUSHT_METHODS)}")
     if method == "diffusion_policy":
         return None
+    if method in REPLAN_METHODS:
+        return PushTClosedLoop(pusht_guidance(method.removesuffix("_replan"), profile, task_name, training_formulas, seed),
+                               REPLAN[task_name])
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
     targets_of = "actions" if method == "ltldog_r_actions" else "states"  # the project's variant: what guidance moves
@@ -135,20 +154,26 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
                         LEARNED[task_name])
 
 
+def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned, *, progress: bool = False):
+    """`guides(formulas, window)`: the guide of a batch whose row b plans for `formulas[b]`
+    (LTLDoG-S reads the planned targets in `window` of the horizon; LTLDoG-R's value model, loaded
+    once, reads the whole window)."""
+    if isinstance(guidance, PushTGuidance):
+        return lambda formulas, window=slice(None): posterior_guide(policy, formulas, guidance, window)
+    model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
+    return lambda formulas, window=slice(None): regressor_guide(model, formulas, guidance.guide)
+
+
 def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,
                  *, progress: bool = False):
     """The guide of a batch whose row b plans for `formulas[b]` (None: unguided)."""
-    if guidance is None:
-        return None
-    if isinstance(guidance, PushTGuidance):
-        return posterior_guide(policy, formulas, guidance)
-    model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
-    return regressor_guide(model, formulas, guidance.guide)
+    return None if guidance is None else guide_factory(policy, guidance, progress=progress)(list(formulas))
 
 
-def posterior_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], settings: PushTGuidance) -> PosteriorGuide:
+def posterior_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], settings: PushTGuidance,
+                    window: slice = slice(None)) -> PosteriorGuide:
     """The LTLDoG-S guide of a batch whose row b plans for `formulas[b]`."""
-    value = target_value(policy, formulas, semantics=settings.semantics, radius=settings.radius)
+    value = target_value(policy, formulas, semantics=settings.semantics, radius=settings.radius, window=window)
     return PosteriorGuide(value, scale=settings.scale, n_guide_steps=settings.n_guide_steps,
                           t_stopgrad=settings.t_stopgrad, recompute=settings.recompute)
 
@@ -162,34 +187,44 @@ def verdicts(states: np.ndarray, formulas: Sequence[Formula]) -> dict[str, np.nd
 
 
 def guided_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seeds: Sequence[int], *,
-                    guidance: PushTGuidance | PushTLearned | None, seed: int = 0,
-                    progress: bool = False) -> dict[str, np.ndarray]:
-    """`run_episodes` from starts `seeds`, row b guided by `formulas[b]`, with each row's
-    verdicts added ("sat_exact", "sat_dtl")."""
-    guide = method_guide(policy, formulas, guidance, progress=progress)
-    run = run_episodes(policy, seeds, seed=seed, guide=None if guide is None else (lambda k: guide), progress=progress)
+                    guidance: Guidance, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
+    """`run_episodes` from starts `seeds`, row b guided by `formulas[b]` (closed loop with
+    progression: `pusht_replan.progressed_episodes`), with each row's verdicts added
+    ("sat_exact", "sat_dtl")."""
+    if isinstance(guidance, PushTClosedLoop):
+        run = progressed_episodes(policy, seeds, formulas, guide_factory(policy, guidance.guidance, progress=progress),
+                                  guidance.replan, seed=seed, progress_bar=progress)
+    else:
+        guide = method_guide(policy, formulas, guidance, progress=progress)
+        run = run_episodes(policy, seeds, seed=seed, guide=None if guide is None else (lambda k: guide),
+                           progress=progress)
     sat = verdicts(run["states"], formulas)
     return {**run, "sat_exact": sat["exact"], "sat_dtl": sat["dtl"]}
 
 
 def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
-                   guidance: PushTGuidance | PushTLearned | None, seed: int = 0,
-                   progress: bool = False) -> dict[str, np.ndarray]:
+                   guidance: Guidance, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
     """Every (formula, start) pair as one episode, all stepped together (formula-major):
-    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode."""
+    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode, and
+    "evaluations" (denoiser rows per episode) for a closed loop with progression."""
     rows = [(i, s) for i in range(len(formulas)) for s in starts]
     run = guided_episodes(policy, [formulas[i] for i, _ in rows], [s for _, s in rows], guidance=guidance,
                           seed=seed, progress=progress)
     return {"formula": np.array([i for i, _ in rows]), "start": np.array([s for _, s in rows]),
-            **{k: run[k] for k in ("score", "sat_exact", "sat_dtl", "seconds_sampling")}}
+            **{k: run[k] for k in trial_columns(guidance)[2:]}}
 
 
 TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling")
+
+
+def trial_columns(guidance: Guidance) -> tuple[str, ...]:
+    """The columns of a method's trials: a closed loop with progression adds its denoiser rows."""
+    return TRIAL_COLUMNS + ("evaluations",) if isinstance(guidance, PushTClosedLoop) else TRIAL_COLUMNS
 TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "score": "score"}
 
 
 def trials_path(policy_identity: dict, sampling_steps: int | None, method: str,
-                guidance: PushTGuidance | PushTLearned | None, formulas: Sequence[Formula], starts: Sequence[int],
+                guidance: Guidance, formulas: Sequence[Formula], starts: Sequence[int],
                 *, set_name: str, seed: int = 0):
     """Where `method_trials` caches one method's trials: keyed by the policy's identity and
     sampling steps, the guidance, the formulas, the starts and the seed."""
@@ -198,7 +233,7 @@ def trials_path(policy_identity: dict, sampling_steps: int | None, method: str,
     return artifacts() / "trials" / f"pusht-{set_name}-{method}-{key}.csv"
 
 
-def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance | PushTLearned | None,
+def method_trials(policy: DiffusionPolicy, method: str, guidance: Guidance,
                   formulas: Sequence[Formula],
                   starts: Sequence[int], *, set_name: str, seed: int = 0, progress: bool = False) -> pd.DataFrame:
     """`episode_trials` of one method, cached at `trials_path`."""
@@ -210,9 +245,9 @@ def method_trials(policy: DiffusionPolicy, method: str, guidance: PushTGuidance 
 
     def make() -> pd.DataFrame:
         return pd.DataFrame(episode_trials(policy, formulas, starts, guidance=guidance, seed=seed,
-                                           progress=progress))[list(TRIAL_COLUMNS)]
+                                           progress=progress))[list(trial_columns(guidance))]
 
-    return cached_trials(path, make, n_rows=len(formulas) * len(starts), columns=TRIAL_COLUMNS,
+    return cached_trials(path, make, n_rows=len(formulas) * len(starts), columns=trial_columns(guidance),
                          rebuild=f"delete {path.name} to step its episodes again")
 
 
@@ -278,6 +313,8 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
     return float(np.mean(per_start)), float(np.std(per_start))
 
 
-__all__ = ["N_TRAIN_TEMPORAL", "POSTERIOR", "PROPS", "PUSHT_METHODS", "TRIAL_COLUMNS", "PushTGuidance", "PushTLearned", "TRIAL_SETS", "TrialSet",
-           "authors_margins", "avoidance_formulas", "episode_trials", "guided_episodes", "method_guide", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
+__all__ = ["N_TRAIN_TEMPORAL", "OPEN_LOOP_METHODS", "POSTERIOR", "PROPS", "PUSHT_METHODS", "REPLAN", "REPLAN_METHODS",
+           "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned", "TRIAL_SETS", "TrialSet",
+           "authors_margins", "avoidance_formulas", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
+           "trial_columns", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
            "temporal_formulas", "verdicts"]

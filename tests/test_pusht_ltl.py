@@ -96,3 +96,23 @@ def test_ltldog_s_moves_plans_into_the_region_its_formula_asks_for():
         values[name] = value(torch.as_tensor(normalizer["action"].normalize(plans), dtype=torch.float32))
     assert (values["plain"] < 0).all() and (values["guided"] > 0).sum() >= 3
     assert values["guided"].mean() > values["plain"].mean() + 2.0, values
+
+
+def test_a_column_in_parts_resumes_from_the_parts_it_has(monkeypatch):
+    policy = ensure_policy(get_profile("smoke"), "h16", progress=False)
+    formulas, starts = [parse("G !p0"), parse("F p1"), parse("G !p2")], [100000, 100001]
+    guidance = pusht_ltl.PushTGuidance(scale=0.1, n_guide_steps=1)
+    whole = pusht_ltl.method_trials(policy, "ltldog_s", guidance, formulas, starts, set_name="parts", part_formulas=2)
+    assert whole["formula"].tolist() == [0, 0, 1, 1, 2, 2] and whole["start"].tolist() == starts * 3
+    path = pusht_ltl.trials_path(policy.identity, policy.sampling_steps, "ltldog_s", guidance, formulas, starts,
+                                 set_name="parts", part_formulas=2)
+    assert path != pusht_ltl.trials_path(policy.identity, policy.sampling_steps, "ltldog_s", guidance, formulas,
+                                         starts, set_name="parts")
+    parts = sorted(path.parent.glob("pusht-parts-part*-ltldog_s-*.csv"))
+    assert len(parts) == 2
+    path.unlink()  # interrupted after its parts: the column is put together without stepping an episode
+    monkeypatch.setattr(pusht_ltl, "episode_trials", lambda *a, **k: pytest.fail("stepped episodes again"))
+    again = pusht_ltl.method_trials(policy, "ltldog_s", guidance, formulas, starts, set_name="parts", part_formulas=2)
+    assert again.equals(whole)
+    assert pusht_ltl.trial_set(get_profile("smoke"), "until-train").parts("ltldog_s") == 6
+    assert pusht_ltl.trial_set(get_profile("smoke"), "until-train").parts("diffusion_policy") is None

@@ -29,6 +29,7 @@ from ..envs import pusht
 from ..guidance import PosteriorGuide
 from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, evaluate
 from ..paths import artifacts
+from . import seeds
 from .configs import LearnedGuidanceConfig, config_hash
 from .pusht_policy import DiffusionPolicy, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
@@ -225,25 +226,32 @@ TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "sc
 
 def trials_path(policy_identity: dict, sampling_steps: int | None, method: str,
                 guidance: Guidance, formulas: Sequence[Formula], starts: Sequence[int],
-                *, set_name: str, seed: int = 0):
+                *, set_name: str, seed: int = 0, part_formulas: int | None = None):
     """Where `method_trials` caches one method's trials: keyed by the policy's identity and
-    sampling steps, the guidance, the formulas, the starts and the seed."""
+    sampling steps, the guidance, the formulas, the starts, the seed and (where set) the parts."""
+    parts = {} if part_formulas is None else {"part_formulas": part_formulas}
     key = config_hash({"policy": policy_identity, "sampling_steps": sampling_steps, "guidance": guidance,
-                       "formulas": [str(f) for f in formulas], "starts": [int(s) for s in starts], "seed": seed})
+                       "formulas": [str(f) for f in formulas], "starts": [int(s) for s in starts], "seed": seed,
+                       **parts})
     return artifacts() / "trials" / f"pusht-{set_name}-{method}-{key}.csv"
 
 
 def method_trials(policy: DiffusionPolicy, method: str, guidance: Guidance,
-                  formulas: Sequence[Formula],
-                  starts: Sequence[int], *, set_name: str, seed: int = 0, progress: bool = False) -> pd.DataFrame:
-    """`episode_trials` of one method, cached at `trials_path`."""
+                  formulas: Sequence[Formula], starts: Sequence[int], *, set_name: str, seed: int = 0,
+                  progress: bool = False, part_formulas: int | None = None) -> pd.DataFrame:
+    """`episode_trials` of one method, cached at `trials_path`. `part_formulas`: step the
+    formulas that many at a time, each part cached on its own (with its own noise stream), so an
+    interrupted column resumes at the part it stopped in."""
     if policy.identity is None:
         raise ValueError("method_trials: the policy has no cache identity (build it with ensure_policy)")
     path = trials_path(policy.identity, policy.sampling_steps, method, guidance, formulas, starts,
-                       set_name=set_name, seed=seed)
+                       set_name=set_name, seed=seed, part_formulas=part_formulas)
     path.parent.mkdir(parents=True, exist_ok=True)
 
     def make() -> pd.DataFrame:
+        if part_formulas is not None and len(formulas) > part_formulas:
+            return _in_parts(policy, method, guidance, formulas, starts, set_name=set_name, seed=seed,
+                             progress=progress, part_formulas=part_formulas)
         return pd.DataFrame(episode_trials(policy, formulas, starts, guidance=guidance, seed=seed,
                                            progress=progress))[list(trial_columns(guidance))]
 
@@ -251,15 +259,36 @@ def method_trials(policy: DiffusionPolicy, method: str, guidance: Guidance,
                          rebuild=f"delete {path.name} to step its episodes again")
 
 
+def _in_parts(policy: DiffusionPolicy, method: str, guidance: Guidance, formulas: Sequence[Formula],
+              starts: Sequence[int], *, set_name: str, seed: int, progress: bool, part_formulas: int) -> pd.DataFrame:
+    """`method_trials` of `part_formulas` formulas at a time (part k: its own file and noise
+    stream), concatenated with the formula index counted over the whole list."""
+    frames = []
+    for k, first in enumerate(range(0, len(formulas), part_formulas)):
+        if progress:
+            print(f"{method} on {set_name}: part {k + 1} of {-(-len(formulas) // part_formulas)}", flush=True)
+        part = method_trials(policy, method, guidance, formulas[first:first + part_formulas], starts,
+                             set_name=f"{set_name}-part{k}", seed=seeds.stream(seed, "noise", "pusht", set_name, k),
+                             progress=progress)
+        frames.append(part.assign(formula=part["formula"] + first))
+    return pd.concat(frames, ignore_index=True)
+
+
 @dataclass(frozen=True)
 class TrialSet:
     """The episodes of one PushT table's column: `formulas` from `starts` with the policy of
-    `task`; LTLDoG-R's value model trains on `training`."""
+    `task`; LTLDoG-R's value model trains on `training`. A guided column steps `part_formulas`
+    formulas at a time, each part cached (None: all at once; unguided columns always are)."""
     name: str
     task: str
     formulas: tuple[Formula, ...]
     training: tuple[Formula, ...]
     starts: tuple[int, ...]
+    part_formulas: int | None = None
+
+    def parts(self, method: str) -> int | None:
+        """`part_formulas` of `method`'s column."""
+        return None if method == "diffusion_policy" else self.part_formulas
 
 
 TRIAL_SETS = ("avoid", "until-train", "until-test")  # Table II; Table IV's training and held-out formulas
@@ -275,7 +304,11 @@ def trial_set(profile, name: str, *, reading: str = "intended", n_starts: int | 
         formulas = tuple(avoidance_formulas(reading))
         return TrialSet(f"avoid-{reading}", "h16", formulas, formulas, starts)
     train, held_out = temporal_formulas()
-    return TrialSet(name, "h192", tuple(train if name == "until-train" else held_out), tuple(train), starts)
+    if name == "until-test":
+        return TrialSet(name, "h192", tuple(held_out), tuple(train), starts)
+    # a guided H192 column of the 30 training formulas takes hours of one core: parts of 6 formulas
+    # (the held-out set's size) make it resumable
+    return TrialSet(name, "h192", tuple(train), tuple(train), starts, part_formulas=len(held_out))
 
 
 def set_trials_path(profile, trial: TrialSet, method: str, seed: int = 0):
@@ -285,7 +318,8 @@ def set_trials_path(profile, trial: TrialSet, method: str, seed: int = 0):
 
     guidance = pusht_guidance(method, profile, trial.task, trial.training, seed)
     return trials_path(policy_folder(profile, trial.task, seed)[1], for_maze(profile.policy, trial.task).sampling_steps,
-                       method, guidance, trial.formulas, trial.starts, set_name=trial.name, seed=seed)
+                       method, guidance, trial.formulas, trial.starts, set_name=trial.name, seed=seed,
+                       part_formulas=trial.parts(method))
 
 
 def set_trials(profile, trial: TrialSet, method: str, seed: int = 0, *, device: str | torch.device = "cpu",
@@ -295,7 +329,8 @@ def set_trials(profile, trial: TrialSet, method: str, seed: int = 0, *, device: 
 
     policy = ensure_policy(profile, trial.task, seed, device=device, progress=False)
     return method_trials(policy, method, pusht_guidance(method, profile, trial.task, trial.training, seed),
-                         trial.formulas, trial.starts, set_name=trial.name, seed=seed, progress=progress)
+                         trial.formulas, trial.starts, set_name=trial.name, seed=seed, progress=progress,
+                         part_formulas=trial.parts(method))
 
 
 def table_rows(trials: pd.DataFrame, **labels) -> list[dict]:

@@ -33,6 +33,7 @@ seed = 0
 device = "cpu"  # where the policy samples, e.g. "cuda"
 methods = ["diffusion_policy", "ltldog_s", "ltldog_r"]
 n_starts = None  # test starts; None: the profile's
+held_out_only = []  # methods run on the 6 held-out formulas only (a guided training column: ~4 h of one core at laptop)
 
 # %%
 from ltldog.experiments.parameters import check_parameters
@@ -51,7 +52,11 @@ from ltldog.paths import RESULTS
 
 P = get_profile(profile)
 sets = {name: trial_set(P, f"until-{name}", n_starts=n_starts) for name in ("train", "test")}  # 30 / 6 formulas, H192
-trials = {(m, name): set_trials(P, trial, m, seed, device=device) for m in methods for name, trial in sets.items()}
+unknown = sorted(set(held_out_only) - set(methods))
+if unknown:
+    raise ValueError(f"held_out_only names methods not in methods: {unknown}")
+trials = {(m, name): set_trials(P, trial, m, seed, device=device) for m in methods for name, trial in sets.items()
+          if name == "test" or m not in held_out_only}
 for (m, name), t in trials.items():
     cost = f", {t['evaluations'].iloc[0]:.0f} denoiser rows" if "evaluations" in t else ""
     print(f"{m}, {name}: {len(t)} episodes, sampling {t['seconds_sampling'].iloc[0]:.2f} s{cost} per episode")
@@ -82,6 +87,8 @@ width = 0.8 / len(methods)
 for ax, (name, trial) in zip(axes, sets.items()):
     formulas = trial.formulas
     for k, m in enumerate(methods):
+        if (m, name) not in trials:
+            continue
         t = trials[m, name]
         per_formula = 100 * t.groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))
         ax.bar(np.arange(len(formulas)) + (k - (len(methods) - 1) / 2) * width, per_formula, width, label=m)

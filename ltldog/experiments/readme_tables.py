@@ -27,6 +27,9 @@ NAMES = {"diffuser": "Diffuser", "ltldog_s": "LTLDoG-S", "ltldog_r": "LTLDoG-R",
          "ltldog_s_path": "LTLDoG-S on the path (ours)", "ltldog_s_tracked": "LTLDoG-S tracked (ours)"}
 MAZES = {"umaze": "U-Maze", "medium": "Medium", "large": "Large"}
 SETS = {"train": "training", "test": "held out"}
+PUSHT_NAMES = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_authors": "LTLDoG-S, the authors' guide",
+               "ltldog_r_actions": "LTLDoG-R, targets over the actions (ours)",
+               "ltldog_s_replan": "LTLDoG-S closed loop (ours)", "ltldog_r_replan": "LTLDoG-R closed loop (ours)"}
 
 
 def _value(frame: pd.DataFrame, **where) -> float:
@@ -95,6 +98,12 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
                   f"`results/table2_pusht_avoidance_{profile}.csv`)", ""]
         lines += _markdown(["method", "satisfaction %", "score"], _pusht_avoid_rows(pd.read_csv(avoid_pusht),
                                                                                    paper_table("II")))
+    temporal_pusht = Path(results) / f"table4_pusht_ltl_{profile}.csv"
+    if temporal_pusht.exists():
+        lines += ["", "**Table IV** (PushT temporal formulas, H192 open loop, the 30 training and 6 held-out Until "
+                  f"formulas x the 50 test starts; `results/table4_pusht_ltl_{profile}.csv`)", ""]
+        lines += _markdown(["method"] + [f"{s} sat. %" for s in SETS.values()] + [f"{s} score" for s in SETS.values()],
+                           _pusht_temporal_rows(pd.read_csv(temporal_pusht), paper_table("IV")))
     rooms = Path(results) / f"table5_rooms_{profile}.csv"
     if rooms.exists():
         lines += ["", "**Table V and its appendix table** (the rooms in simulation, exact LTLf, all formula kinds; "
@@ -125,14 +134,30 @@ def _room_rows(ours: pd.DataFrame, robot: pd.DataFrame, simulated: pd.DataFrame)
 
 def _pusht_avoid_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[str]]:
     """Per method: satisfaction (the authors' reading) and score, the paper's in brackets."""
-    names = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_authors": "LTLDoG-S, the authors' guide"}
     rows = []
     for m in ours["method"].unique():
-        paper_score = _value(paper, method=m, metric="score")
-        score = f"{_value(ours, method=m, metric='score'):.3f}" + ("" if math.isnan(paper_score) else f" ({paper_score:.3f})")
-        rows.append([names.get(m, m), _cell(_value(ours, method=m, metric="satisfaction_dtl"),
+        score = _score_cell(_value(ours, method=m, metric="score"), _value(paper, method=m, metric="score"))
+        rows.append([PUSHT_NAMES.get(m, m), _cell(_value(ours, method=m, metric="satisfaction_dtl"),
                                             _value(paper, method=m, metric="rollout_sat")), score])
     return rows
+
+
+def _pusht_temporal_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[str]]:
+    """Per method: satisfaction (the authors' reading) and score on each formula set, the paper's in brackets
+    ("-" where a method's column was not run)."""
+    rows = []
+    for m in ours["method"].unique():
+        sat = [_cell(_value(ours, method=m, formulas=s, metric="satisfaction_dtl"),
+                     _value(paper, method=m, formulas=s, metric="rollout_sat")) for s in SETS]
+        score = [_score_cell(_value(ours, method=m, formulas=s, metric="score"),
+                             _value(paper, method=m, formulas=s, metric="score")) for s in SETS]
+        rows.append([PUSHT_NAMES.get(m, m)] + sat + score)
+    return rows
+
+
+def _score_cell(ours: float, paper: float) -> str:
+    text = "-" if math.isnan(ours) else f"{ours:.3f}"
+    return text if math.isnan(paper) else f"{text} ({paper:.3f})"
 
 
 def _policy_rows(ours: pd.DataFrame, avoidance: pd.DataFrame, temporal: pd.DataFrame) -> list[list[str]]:

@@ -221,6 +221,8 @@ TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_s
 def trial_columns(guidance: Guidance) -> tuple[str, ...]:
     """The columns of a method's trials: a closed loop with progression adds its denoiser rows."""
     return TRIAL_COLUMNS + ("evaluations",) if isinstance(guidance, PushTClosedLoop) else TRIAL_COLUMNS
+
+
 TABLE_METRICS = {"sat_exact": "satisfaction", "sat_dtl": "satisfaction_dtl", "score": "score"}
 
 

@@ -39,9 +39,9 @@ def _value(frame: pd.DataFrame, **where) -> float:
     return float(rows["mean"].iloc[0]) if len(rows) == 1 else math.nan
 
 
-def _cell(ours: float, paper: float) -> str:
-    text = "-" if math.isnan(ours) else f"{ours:.1f}"
-    return text if math.isnan(paper) else f"{text} ({paper:.1f})"
+def _cell(ours: float, paper: float, digits: int = 1) -> str:
+    text = "-" if math.isnan(ours) else f"{ours:.{digits}f}"
+    return text if math.isnan(paper) else f"{text} ({paper:.{digits}f})"
 
 
 def _markdown(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
@@ -136,7 +136,7 @@ def _pusht_avoid_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[str]
     """Per method: satisfaction (the authors' reading) and score, the paper's in brackets."""
     rows = []
     for m in ours["method"].unique():
-        score = _score_cell(_value(ours, method=m, metric="score"), _value(paper, method=m, metric="score"))
+        score = _cell(_value(ours, method=m, metric="score"), _value(paper, method=m, metric="score"), digits=3)
         rows.append([PUSHT_NAMES.get(m, m), _cell(_value(ours, method=m, metric="satisfaction_dtl"),
                                             _value(paper, method=m, metric="rollout_sat")), score])
     return rows
@@ -149,15 +149,10 @@ def _pusht_temporal_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[s
     for m in ours["method"].unique():
         sat = [_cell(_value(ours, method=m, formulas=s, metric="satisfaction_dtl"),
                      _value(paper, method=m, formulas=s, metric="rollout_sat")) for s in SETS]
-        score = [_score_cell(_value(ours, method=m, formulas=s, metric="score"),
-                             _value(paper, method=m, formulas=s, metric="score")) for s in SETS]
+        score = [_cell(_value(ours, method=m, formulas=s, metric="score"),
+                       _value(paper, method=m, formulas=s, metric="score"), digits=3) for s in SETS]
         rows.append([PUSHT_NAMES.get(m, m)] + sat + score)
     return rows
-
-
-def _score_cell(ours: float, paper: float) -> str:
-    text = "-" if math.isnan(ours) else f"{ours:.3f}"
-    return text if math.isnan(paper) else f"{text} ({paper:.3f})"
 
 
 def _policy_rows(ours: pd.DataFrame, avoidance: pd.DataFrame, temporal: pd.DataFrame) -> list[list[str]]:

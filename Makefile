@@ -32,7 +32,7 @@ help:
 	@echo "make table5  the rooms study in simulation (a lab and an office: goal and LTLf; Table V and its appendix table)"
 	@echo "make fig-pusht-world   the PushT regions and the expert demonstrations"
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
-	@echo "make table2            Table II: avoidance on PushT (H16, closed loop)"
+	@echo "make table2            Table II: avoidance on PushT (H16, closed loop); AUTHORS=1: + the authors' guide"
 	@echo "make table4            Table IV: temporal formulas on PushT (H192, open loop)"
 	@echo "make fig-pusht-ltl     PushT frames of the three methods under an avoidance and a temporal formula"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
@@ -182,6 +182,10 @@ results/notebooks/table5_rooms_$(PROFILE).ipynb: | artifacts-table5
 table5: results/notebooks/table5_rooms_$(PROFILE).ipynb
 
 # The PushT tables: every method's episodes first, one method per one-thread process, guided ones first.
+# AUTHORS=1 adds Table II's column of the authors' guide (their DTL reading and inflated radius).
+AUTHORS ?= 0
+EXTRA_JOBS_table2 := $(if $(filter 1,$(AUTHORS)),table2-authors)
+PARAMS_table2_pusht_avoidance := $(if $(filter 1,$(AUTHORS)),-p authors_guide True)
 results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb: | artifacts-table2
 table2: results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb
 

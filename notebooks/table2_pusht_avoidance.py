@@ -24,14 +24,16 @@
 # evaluator); `ltldog_s_authors` (the authors' guide: their DTL evaluator, their 5 x scale 1
 # and the radius their gradient pass inflates to about 230 px); `ltldog_r` (a value model over
 # the noisy action window and the observations, trained on the 10 formulas' values of the
-# demonstration windows' agent positions). `reading="authors"` reads the pair formulas as the
-# authors' file parses (`(G !pi) & !pj`).
+# demonstration windows' agent positions); `ltldog_r_actions` (this project's variant: the same
+# value model with its targets read from the windows' planned agent targets, what guidance
+# moves). `reading="authors"` reads the pair formulas as the authors' file parses (`(G !pi) & !pj`).
 
 # %% tags=["parameters"]
 profile = "laptop"
 seed = 0
 device = "cpu"  # where the policy samples, e.g. "cuda"
-methods = ["diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_s_authors"]
+methods = ["diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions"]  # the last: this project's variant
+authors_guide = False  # True: add `ltldog_s_authors` (`make table2 AUTHORS=1`; about 2 h of one core more)
 reading = "intended"  # the pair formulas: "intended" G (!pi & !pj), or "authors" (G !pi) & !pj
 n_starts = None  # test starts; None: the profile's
 
@@ -51,6 +53,8 @@ from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 
 P = get_profile(profile)
+if authors_guide and "ltldog_s_authors" not in methods:
+    methods = methods + ["ltldog_s_authors"]
 trial = trial_set(P, "avoid", reading=reading, n_starts=n_starts)  # the 10 formulas x the test starts, H16
 formulas = trial.formulas
 trials = {m: set_trials(P, trial, m, seed, device=device) for m in methods}

@@ -46,7 +46,8 @@ TABLES = {
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
     "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
-    "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_s_authors")],
+    "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions")],
+    "table2-authors": ["trials:avoid:ltldog_s_authors"],  # `make table2 AUTHORS=1`
     "table4": [f"trials:until-{name}:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r") for name in ("train", "test")],
 }
 

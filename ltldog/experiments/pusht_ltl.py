@@ -117,8 +117,11 @@ POSTERIOR = {("ltldog_s", "h16"): PushTGuidance(scale=0.1, n_guide_steps=5),
              ("ltldog_s_authors", "h16"): PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors"),
              ("ltldog_s_authors", "h192"): PushTGuidance(scale=2.0, n_guide_steps=5, semantics="dtl",
                                                          radius="authors")}
-LEARNED = {"h16": LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),  # the authors': 5 x scale 1
-           "h192": LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}  # 5 x scale 2
+LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),  # the authors': 5 x 1
+           ("ltldog_r", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),  # 5 x scale 2
+           # the project's variant: H16's scale chosen on the tuning starts (docs/pusht-ltl.md)
+           ("ltldog_r_actions", "h16"): LearnedGuidanceConfig(scale=0.05, n_guide_steps=5, t_stopgrad=2),
+           ("ltldog_r_actions", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
 # depth; H16 keeps its 8-action receding horizon and adds progression
 REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
@@ -152,7 +155,7 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
         return POSTERIOR[method, task_name]
     targets_of = "actions" if method == "ltldog_r_actions" else "states"  # the project's variant: what guidance moves
     return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of),
-                        LEARNED[task_name])
+                        LEARNED[method, task_name])
 
 
 def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned, *, progress: bool = False):

@@ -44,3 +44,14 @@ def test_the_graph_form_is_keyed_only_when_it_is_not_the_default():
     assert as_data(value_model_spec(profile, task, graph_form="until"))["graph_form"] == "until"
     with pytest.raises(ValueError, match="graph_form"):
         value_model_spec(profile, task, graph_form="prefix")
+
+
+def test_the_posterior_variant_reads_the_regressor_s_value_model_through_the_denoiser():
+    from ltldog.experiments.methods import LearnedGuidance, LearnedPosteriorGuidance, guidance
+
+    profile = get_profile("smoke")
+    task = Task("umaze", "ltl", ())
+    plain, through = guidance("ltldog_r", profile, task), guidance("ltldog_r_posterior", profile, task)
+    assert isinstance(plain, LearnedGuidance) and isinstance(through, LearnedPosteriorGuidance)
+    assert through.value_model == plain.value_model  # one trained model serves both
+    assert through.posterior.recompute and through.posterior.scale == profile.posterior.scale_recompute

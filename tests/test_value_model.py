@@ -77,7 +77,7 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
     from ltldog.experiments.configs import TrainConfig
     from ltldog.experiments.train import train
     from ltldog.experiments.value_model import ValueModel
-    from ltldog.guidance import RegressorGuide, sample
+    from ltldog.guidance import PosteriorGuide, RegressorGuide, sample
     from ltldog.ltl import batch_graphs, parse, vocabulary
     from ltldog.models.diffusion import GaussianDiffusion
     from ltldog.models.regressor import ValueNet
@@ -107,6 +107,12 @@ def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):
     assert (true_value(plain) > 0).sum() <= 4
     assert (true_value(guided) > 0).sum() >= (true_value(plain) > 0).sum() + 16
     assert true_value(guided).mean() > true_value(plain).mean()
+    # the posterior form (`ltldog_r_posterior`): the same model at t = 0 on the predicted x0
+    zero = torch.zeros(32, dtype=torch.long)
+    posterior = PosteriorGuide(lambda x0, rows: model.net(x0, zero[rows], embedding[rows]), scale=1.0,
+                               n_guide_steps=5, t_stopgrad=0, recompute=True)
+    through = sample(diffusion, cond, posterior, generator=torch.Generator().manual_seed(3))
+    assert (true_value(through) > 0).sum() >= (true_value(plain) > 0).sum() + 16
 
 
 class Echo(torch.nn.Module):

@@ -16,6 +16,7 @@ Until template only) plan the same starts with the same noise.
     ltldog_r_template      LTLDoG-R trained on the Table III training formulas (one template)
     ltldog_r               LTLDoG-R trained on the training shapes' mixture
     ltldog_r_until_form    the same mixture, formulas encoded in Until (`shapes.until_form`)
+    ltldog_r_posterior     the mixture's value model read on the denoiser's clean plan (LTLDoG-S's form)
 """
 from __future__ import annotations
 
@@ -32,8 +33,9 @@ from .profiles import Profile
 from .run import Run
 from .value_model import Task
 
-METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form")
-MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form")  # value models trained on the shape mixture
+METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form",
+           "ltldog_r_posterior")
+MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form", "ltldog_r_posterior")  # guided by the shape mixture's models
 
 
 def shape_sets(profile: Profile, maze: Maze, seed: int = 0) -> tuple[list[Formula], dict[str, list[Formula]]]:

@@ -19,7 +19,8 @@ from ..ltl import Formula
 from .configs import CBFConfig, LearnedGuidanceConfig
 from .planner import GuideFactory, Planner, RefinerFactory
 from .profiles import Profile
-from .value_model import Task, ValueModelSpec, ensure_value_model, learned_guides, value_model_spec
+from .value_model import (Task, ValueModelSpec, clean_value_fn, ensure_value_model, learned_guides,
+                          value_model_spec)
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class Method:
     graph_form: str | None = None  # LTLDoG-R: the form formulas reach the encoder in; None: the profile's
     replan: bool = False  # executed closed loop, replanning with the progressed formula (profile.replan)
     trace: str = "knots"  # LTLDoG-S: what the value reads (Planner.formula_value); past knots, to posterior.trace_margin
+    through_denoiser: bool = False  # LTLDoG-R: the value model reads the predicted clean plan (the project's variant)
 
 
 METHODS = {m.name: m for m in (
@@ -51,6 +53,8 @@ METHODS = {m.name: m for m in (
     Method("ltldog_s_replan", "posterior", recompute=True, replan=True),  # closed loop (not in the paper)
     Method("ltldog_r_replan", "regressor", replan=True),
     Method("ltldog_r_until_form", "regressor", graph_form="until"),  # formulas encoded in Until (not in the paper)
+    # LTLDoG-R's value model in LTLDoG-S's posterior form: read at t = 0 on the denoiser's x0 (not in the paper)
+    Method("ltldog_r_posterior", "regressor", through_denoiser=True),
     Method("ltldog_s_path", "posterior", recompute=True, trace="path"),  # the path C1 is given (not in the paper)
     Method("ltldog_s_tracked", "posterior", recompute=True, trace="tracked"),  # what C1 will execute (not in the paper)
     Method("ltldog_s_path_replan", "posterior", recompute=True, trace="path", replan=True),
@@ -77,11 +81,19 @@ class LearnedGuidance:
 
 
 @dataclass(frozen=True)
+class LearnedPosteriorGuidance:
+    """A value model read on the predicted clean plan, its gradient taken through the denoiser
+    as LTLDoG-S's (the recomputed variant's settings)."""
+    posterior: PosteriorGuidance
+    value_model: ValueModelSpec
+
+
+@dataclass(frozen=True)
 class CBFGuidance:
     cbf: CBFConfig
 
 
-Guidance = PosteriorGuidance | LearnedGuidance | CBFGuidance | None
+Guidance = PosteriorGuidance | LearnedGuidance | LearnedPosteriorGuidance | CBFGuidance | None
 
 
 def get_method(name: str) -> Method:
@@ -97,12 +109,15 @@ def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidan
         return None
     if m.guide == "cbf":
         return CBFGuidance(profile.cbf)
+    p = profile.posterior
     if m.guide == "posterior":
-        p = profile.posterior
         return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
                                  m.recompute, m.semantics, m.refine, m.trace,
                                  0.0 if m.trace == "knots" else p.trace_margin)
     spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool, graph_form=m.graph_form)
+    if m.through_denoiser:
+        return LearnedPosteriorGuidance(PosteriorGuidance(p.scale_recompute, p.n_guide_steps, p.t_stopgrad, True,
+                                                          "learned", False), spec)
     return LearnedGuidance(profile.learned, spec)
 
 
@@ -118,6 +133,8 @@ def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formu
     if isinstance(settings, PosteriorGuidance):
         return posterior_guides(planner, formulas, settings), (refiners(planner, formulas) if settings.refine else None)
     model = ensure_value_model(settings.value_model, progress=progress).to(planner.device)
+    if isinstance(settings, LearnedPosteriorGuidance):
+        return learned_posterior_guides(model, planner.maze, formulas, settings.posterior), None
     return learned_guides(model, planner.maze, formulas, settings.guide), None
 
 
@@ -127,6 +144,15 @@ def posterior_guides(planner: Planner, formulas: Sequence[Formula], settings: Po
         value = planner.formula_value([formulas[i] for i in index], semantics=settings.semantics, trace=settings.trace)
         return PosteriorGuide(value, scale=settings.scale, n_guide_steps=settings.n_guide_steps,
                               t_stopgrad=settings.t_stopgrad, recompute=settings.recompute, margin=settings.margin)
+    return make
+
+
+def learned_posterior_guides(model, maze, formulas: Sequence[Formula], settings: PosteriorGuidance) -> GuideFactory:
+    """`PosteriorGuide`s whose value is the value model's at t = 0 on the predicted clean plan."""
+    def make(index: np.ndarray) -> PosteriorGuide:
+        return PosteriorGuide(clean_value_fn(model, [formulas[i] for i in index], list(maze.regions)),
+                              scale=settings.scale, n_guide_steps=settings.n_guide_steps,
+                              t_stopgrad=settings.t_stopgrad, recompute=settings.recompute)
     return make
 
 

@@ -325,6 +325,12 @@ def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequen
     return value
 
 
+def clean_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
+    """`value_fn(x0, rows)` for PosteriorGuide: the value model at t = 0 (a clean plan)."""
+    noisy = noisy_value_fn(model, formulas, props)
+    return lambda x0, rows: noisy(x0, torch.zeros(len(rows), dtype=torch.long, device=x0.device), rows)
+
+
 def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], settings: LearnedGuidanceConfig):
     """`guide(index)` factory (see `Planner.plan`): LTLDoG-R, or classifier guidance when the
     model is a classifier, for per-row formulas."""

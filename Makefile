@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
-TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4 artifacts-table-generalisation
 
 .PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
@@ -131,6 +131,7 @@ $(TABLE_ARTIFACTS): artifacts-%: $(STAMP)
 
 results/notebooks/table1_maze2d_avoidance_$(PROFILE).ipynb results/notebooks/table9_controllers_$(PROFILE).ipynb: | artifacts-table1
 results/notebooks/table6_ablation_classifier_$(PROFILE).ipynb: | artifacts-table6
+results/notebooks/table_generalisation_$(PROFILE).ipynb: | artifacts-table-generalisation
 results/notebooks/fig_pusht_policy_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
 
 # Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in

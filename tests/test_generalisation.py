@@ -55,3 +55,16 @@ def test_the_posterior_variant_reads_the_regressor_s_value_model_through_the_den
     assert isinstance(plain, LearnedGuidance) and isinstance(through, LearnedPosteriorGuidance)
     assert through.value_model == plain.value_model  # one trained model serves both
     assert through.posterior.recompute and through.posterior.scale == profile.posterior.scale_recompute
+
+
+def test_the_build_jobs_make_the_value_models_the_protocol_reads():
+    from ltldog.experiments import build
+    from ltldog.experiments.methods import guidance
+    from ltldog.experiments.value_model import value_model_folder
+
+    profile = get_profile("smoke")
+    mixture, _ = shape_sets(profile, maze2d.make("umaze"))
+    task = Task("umaze", "ltl", tuple(mixture))
+    for job, method in [("mixture:umaze", "ltldog_r"), ("mixture_until:umaze", "ltldog_r_until_form")]:
+        read = value_model_folder(guidance(method, profile, task).value_model)[0] / "model.pt"
+        assert build.artifact_path(profile, job) == read, job

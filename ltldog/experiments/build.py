@@ -37,7 +37,7 @@ from ..models.regressor import POOLS
 from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials")
+KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials", "mixture", "mixture_until")
 POLICY_TASKS = ("h16", "h192")
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
@@ -45,6 +45,8 @@ TABLES = {
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
+    # the generalisation protocol's value models: Table III's and the shape mixture's (and in Until form)
+    "table-generalisation": ["planner:umaze", "regressor:umaze", "mixture:umaze", "mixture_until:umaze"],
     "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
     "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions")],
     "table2-authors": ["trials:avoid:ltldog_s_authors"],  # `make table2 AUTHORS=1`
@@ -96,6 +98,13 @@ def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str |
 
     if kind == "avoid":
         return value_model_spec(profile, avoid_task(), "regressor", seed, pool=pool)
+    if kind in ("mixture", "mixture_until"):  # as `generalisation_trials` resolves ltldog_r / ltldog_r_until_form
+        from .generalisation import shape_sets
+        from .value_model import Task
+
+        mixture = shape_sets(profile, maze2d.make(maze_name), seed)[0]
+        return value_model_spec(profile, Task(maze_name, "ltl", tuple(mixture)), "regressor", seed, pool=pool,
+                                graph_form="until" if kind == "mixture_until" else None)
     return value_model_spec(profile, ltl_task(profile, maze2d.make(maze_name), seed), kind, seed, pool=pool)
 
 

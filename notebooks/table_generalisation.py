@@ -18,9 +18,9 @@
 # sequence `G !a & F(b & F c)`), which it never saw, beside other instances of its training
 # shapes and the Table III formulas. The encoder has never seen a G node; the `until_form`
 # variant rewrites every formula in Until, Not and true before encoding it (`G x = !(true U !x)`),
-# so that a held-out shape is written with operators it has seen; the `posterior` variant reads the
-# mixture's value model on the denoiser's predicted clean plan, its gradient taken through the
-# denoiser as LTLDoG-S's (the value model at t = 0, no retraining). Diffuser, LTLDoG-S and the
+# so that a held-out shape is written with operators it has seen (the `ltldog_r_posterior` option
+# reads the mixture's value model on the denoiser's predicted clean plan, its gradient taken
+# through the denoiser as LTLDoG-S's: the value model at t = 0, no retraining). Diffuser, LTLDoG-S and the
 # Table III value model plan the same starts with the same noise.
 
 # %% tags=["parameters"]
@@ -28,8 +28,8 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda"
 maze = "umaze"
-methods = ["diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form",
-           "ltldog_r_posterior"]
+methods = ["diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form"]
+# also possible: "ltldog_r_posterior" (the mixture's value model in LTLDoG-S's posterior form)
 
 # %%
 from ltldog.experiments.parameters import check_parameters

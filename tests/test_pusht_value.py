@@ -8,7 +8,7 @@ from ltldog.data.pusht import load_demos
 from ltldog.data.pusht_windows import PolicyWindows
 from ltldog.envs import pusht
 from ltldog.experiments import pusht_value
-from ltldog.experiments.configs import LearnedGuidanceConfig
+from ltldog.experiments.configs import LearnedGuidanceConfig, as_data
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.pusht_ltl import avoidance_formulas
 from ltldog.ltl import check, parse
@@ -77,3 +77,19 @@ def test_a_value_model_trains_once_and_guides_the_policy(tmp_path, monkeypatch):
     plain = policy.act(history, None, generator=torch.Generator().manual_seed(0))
     guided = policy.act(history, guide, generator=torch.Generator().manual_seed(0))
     assert guided.shape == plain.shape and np.isfinite(guided).all() and not np.allclose(guided, plain)
+    through = pusht_value.posterior_regressor_guide(model, [formulas[0], formulas[5]], settings)  # ltldog_r_posterior
+    moved = policy.act(history, through, generator=torch.Generator().manual_seed(0))
+    assert np.isfinite(moved).all() and not np.allclose(moved, plain)
+
+
+def test_the_posterior_variant_reads_the_actions_model_through_the_denoiser():
+    from ltldog.experiments import pusht_ltl
+
+    smoke, formulas = get_profile("smoke"), avoidance_formulas()
+    through = pusht_ltl.pusht_guidance("ltldog_r_posterior", smoke, "h16", formulas)
+    actions = pusht_ltl.pusht_guidance("ltldog_r_actions", smoke, "h16", formulas)
+    assert through.through_denoiser and not actions.through_denoiser
+    assert through.value == actions.value  # one trained model: the targets over the planned actions
+    plain = pusht_ltl.pusht_guidance("ltldog_r", smoke, "h16", formulas)
+    assert "through_denoiser" not in str(as_data(plain))  # the earlier methods keep their keys
+    assert "through_denoiser" in str(as_data(through))

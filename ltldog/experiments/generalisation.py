@@ -16,7 +16,8 @@ Until template only) plan the same starts with the same noise.
     ltldog_r_template      LTLDoG-R trained on the Table III training formulas (one template)
     ltldog_r               LTLDoG-R trained on the training shapes' mixture
     ltldog_r_until_form    the same mixture, formulas encoded in Until (`shapes.until_form`)
-    ltldog_r_posterior     the mixture's value model read on the denoiser's clean plan (LTLDoG-S's form)
+    ltldog_r_posterior     the mixture's value model read on the denoiser's clean plan (LTLDoG-S's form;
+                           an option: `methods=[..., "ltldog_r_posterior"]`)
 """
 from __future__ import annotations
 
@@ -33,8 +34,7 @@ from .profiles import Profile
 from .run import Run
 from .value_model import Task
 
-METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form",
-           "ltldog_r_posterior")
+METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form")
 MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form", "ltldog_r_posterior")  # guided by the shape mixture's models
 
 

@@ -16,7 +16,7 @@ Named options where the authors' code differs from what it means:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 from typing import Sequence
 
@@ -33,7 +33,7 @@ from . import seeds
 from .configs import LearnedGuidanceConfig, config_hash
 from .pusht_policy import DiffusionPolicy, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
-from .pusht_value import PushTValueSpec, ensure_pusht_value, pusht_value_spec, regressor_guide
+from .pusht_value import PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec, regressor_guide
 from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -103,9 +103,12 @@ class PushTGuidance:
 
 @dataclass(frozen=True)
 class PushTLearned:
-    """LTLDoG-R on PushT: the value model (`pusht_value.PushTValueSpec`) and the guide's settings."""
+    """LTLDoG-R on PushT: the value model (`pusht_value.PushTValueSpec`) and the guide's settings;
+    `through_denoiser` (the project's `ltldog_r_posterior`): the value model read at t = 0 on the
+    denoiser's predicted clean actions, LTLDoG-S's posterior guide, instead of on the noisy ones."""
     value: PushTValueSpec
     guide: LearnedGuidanceConfig
+    through_denoiser: bool = field(default=False, metadata={"key": "unless_default"})
 
 
 # LTLDoG-S's scale with the true radii: the margin 1 - d / r changes about (high - low) / 2 / r
@@ -121,11 +124,15 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            ("ltldog_r", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),  # 5 x scale 2
            # the project's variant: H16's scale chosen on the tuning starts (docs/pusht-ltl.md)
            ("ltldog_r_actions", "h16"): LearnedGuidanceConfig(scale=0.05, n_guide_steps=5, t_stopgrad=2),
-           ("ltldog_r_actions", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
+           ("ltldog_r_actions", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
+           # the actions model in LTLDoG-S's posterior form: its values are margins as LTLDoG-S's, so its scales
+           ("ltldog_r_posterior", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),
+           ("ltldog_r_posterior", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
 # depth; H16 keeps its 8-action receding horizon and adds progression
 REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
-OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions")
+OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
+                     "ltldog_r_posterior")
 REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
 
@@ -153,9 +160,10 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
                                REPLAN[task_name])
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
-    targets_of = "actions" if method == "ltldog_r_actions" else "states"  # the project's variant: what guidance moves
+    # the project's variants read the value of what guidance moves, the planned targets
+    targets_of = "states" if method == "ltldog_r" else "actions"
     return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of),
-                        LEARNED[method, task_name])
+                        LEARNED[method, task_name], through_denoiser=method == "ltldog_r_posterior")
 
 
 def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned, *, progress: bool = False):
@@ -165,7 +173,8 @@ def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearne
     if isinstance(guidance, PushTGuidance):
         return lambda formulas, window=slice(None): posterior_guide(policy, formulas, guidance, window)
     model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
-    return lambda formulas, window=slice(None): regressor_guide(model, formulas, guidance.guide)
+    make = posterior_regressor_guide if guidance.through_denoiser else regressor_guide
+    return lambda formulas, window=slice(None): make(model, formulas, guidance.guide)
 
 
 def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,

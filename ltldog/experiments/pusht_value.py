@@ -22,7 +22,7 @@ from .. import __version__
 from ..data.pusht import demo_path, load_demos
 from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PolicyWindows
 from ..envs import pusht
-from ..guidance import Guide, RegressorGuide
+from ..guidance import Guide, PosteriorGuide, RegressorGuide
 from ..integrity import digest, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..models.diffusion import GaussianDiffusion, noise_schedule, q_sample
@@ -184,11 +184,42 @@ class PolicyRegressorGuide(Guide):
 
 def regressor_guide(model: PushTValueModel, formulas: Sequence[Formula], settings: LearnedGuidanceConfig) -> Guide:
     """The LTLDoG-R guide of a batch whose row b plans for `formulas[b]`."""
+    return PolicyRegressorGuide(model, _embeddings(model, formulas), settings)
+
+
+@dataclass
+class PolicyPosteriorValueGuide(Guide):
+    """LTLDoG-R's value model in LTLDoG-S's posterior form (`ltldog_r_posterior`): `PosteriorGuide`
+    whose value is the model's at t = 0 on the denoiser's predicted clean actions, with the replan's
+    observations read from the bound policy."""
+    model: PushTValueModel
+    embedding: torch.Tensor  # (B, formula_dim): each batch row's formula
+    settings: LearnedGuidanceConfig
+
+    def after_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, x_s: torch.Tensor, t: int, s: int,
+                   cond) -> torch.Tensor:
+        observations = diffusion.model.condition
+
+        def value(x0: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+            clean = torch.zeros(len(rows), dtype=torch.long, device=x0.device)
+            return self.model.net(x0, clean, observations[rows], self.embedding[rows])
+
+        inner = PosteriorGuide(value, scale=self.settings.scale, n_guide_steps=self.settings.n_guide_steps,
+                               t_stopgrad=self.settings.t_stopgrad)
+        return inner.after_step(diffusion, x_t, x_s, t, s, cond)
+
+
+def _embeddings(model: PushTValueModel, formulas: Sequence[Formula]) -> torch.Tensor:
     unique = list(dict.fromkeys(formulas))
     with torch.no_grad():
-        embedding = model.net.formula(model.graphs(unique))[torch.tensor([unique.index(f) for f in formulas])]
-    return PolicyRegressorGuide(model, embedding, settings)
+        return model.net.formula(model.graphs(unique))[torch.tensor([unique.index(f) for f in formulas])]
 
 
-__all__ = ["PushTValueModel", "PushTValueSpec", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
-           "pusht_value_folder", "pusht_value_spec", "regressor_guide", "window_targets"]
+def posterior_regressor_guide(model: PushTValueModel, formulas: Sequence[Formula],
+                              settings: LearnedGuidanceConfig) -> Guide:
+    """The `ltldog_r_posterior` guide of a batch whose row b plans for `formulas[b]`."""
+    return PolicyPosteriorValueGuide(model, _embeddings(model, formulas), settings)
+
+
+__all__ = ["PushTValueModel", "PushTValueSpec", "PolicyPosteriorValueGuide", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
+           "posterior_regressor_guide", "pusht_value_folder", "pusht_value_spec", "regressor_guide", "window_targets"]

@@ -33,7 +33,7 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where the policy samples, e.g. "cuda"
 methods = ["diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions"]  # the last: this project's variant
-authors_guide = False  # True: add `ltldog_s_authors` (`make table2 AUTHORS=1`; about 2 h of one core more)
+authors_guide = False  # True: add `ltldog_s_authors` (`make table2 AUTHORS=1`, about 2 h of one core more)
 reading = "intended"  # the pair formulas: "intended" G (!pi & !pj), or "authors" (G !pi) & !pj
 n_starts = None  # test starts; None: the profile's
 

@@ -99,12 +99,10 @@ def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str |
     if kind == "avoid":
         return value_model_spec(profile, avoid_task(), "regressor", seed, pool=pool)
     if kind in ("mixture", "mixture_until"):  # as `generalisation_trials` resolves ltldog_r / ltldog_r_until_form
-        from .generalisation import shape_sets
-        from .value_model import Task
+        from .generalisation import mixture_task
 
-        mixture = shape_sets(profile, maze2d.make(maze_name), seed)[0]
-        return value_model_spec(profile, Task(maze_name, "ltl", tuple(mixture)), "regressor", seed, pool=pool,
-                                graph_form="until" if kind == "mixture_until" else None)
+        return value_model_spec(profile, mixture_task(profile, maze2d.make(maze_name), seed), "regressor", seed,
+                                pool=pool, graph_form="until" if kind == "mixture_until" else None)
     return value_model_spec(profile, ltl_task(profile, maze2d.make(maze_name), seed), kind, seed, pool=pool)
 
 

@@ -54,13 +54,18 @@ def shape_sets(profile: Profile, maze: Maze, seed: int = 0) -> tuple[list[Formul
     return mixture, sets
 
 
+def mixture_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:
+    """The value-model task of the training mixture (`shape_sets`' first part)."""
+    return Task(maze.name, "ltl", tuple(shape_sets(profile, maze, seed)[0]))
+
+
 def generalisation_trials(run: Run, maze_name: str, methods: Sequence[str] = METHODS, *,
                           table3_sets: bool = True) -> pd.DataFrame:
     """Trial rows of `methods` on the shape sets (and, with `table3_sets`, the mixture-trained
     value models and the template one on the profile's Table III sets "train" / "test")."""
     planner = run.planner(maze_name)
-    mixture, sets = shape_sets(run.profile, planner.maze, run.seed)
-    mixed = Task(maze_name, "ltl", tuple(mixture))
+    sets = shape_sets(run.profile, planner.maze, run.seed)[1]
+    mixed = mixture_task(run.profile, planner.maze, run.seed)
     template = Task(maze_name, "ltl", tuple(evaluation_formulas(run.profile, planner.maze, run.seed)["train"]))
     n_trials = run.profile.generalisation.trials
     frames = []
@@ -79,4 +84,4 @@ def shape_of(set_name: str) -> str:
     return set_name.split(":", 1)[1] if ":" in set_name else "until (Table III)"
 
 
-__all__ = ["METHODS", "MIXTURE_METHODS", "generalisation_trials", "shape_of", "shape_sets"]
+__all__ = ["METHODS", "MIXTURE_METHODS", "generalisation_trials", "mixture_task", "shape_of", "shape_sets"]

@@ -156,6 +156,42 @@ def test_rounded_arrival_replans_every_period_near_the_first_plans_arrival():
     assert lengths == {0: 16, 32: 16, 64: 12, 96: 12, 128: 8, 160: 8, 192: None, 224: None, 256: None, 288: None}
 
 
+def test_padded_arrival_replans_every_period_with_the_goal_held_after_the_arrival():
+    from types import SimpleNamespace
+
+    from ltldog.experiments.replan import _horizon
+
+    class Fake(SimpleNamespace):
+        def with_knots(self, k):
+            return Fake(knots=k, stride=self.stride, knot_multiple=self.knot_multiple, goal=k - 1, hold=False)
+
+        def with_goal_at(self, knot, hold=False):
+            return Fake(knots=self.knots, stride=self.stride, knot_multiple=self.knot_multiple, goal=knot, hold=hold)
+
+    planner = Fake(knots=16, stride=16, knot_multiple=4)
+    got = {t: _horizon(planner, "arrival_padded", 300, t) for t in range(0, 300, 32)}
+    got = {t: None if p is None else (p.knots, p.goal, p.hold) for t, p in got.items()}
+    # the first plan arrives at step 240: every replan before it plans exactly the knots left
+    # (14 from step 32: goal at knot 13, padded to 16 with the goal held), none after it
+    assert got == {0: (16, 15, False), 32: (16, 13, True), 64: (12, 11, False), 96: (12, 9, True),
+                   128: (8, 7, False), 160: (8, 5, True), 192: (8, 3, True), 224: (8, 1, True),
+                   256: None, 288: None}
+
+
+def test_a_held_goal_is_pinned_at_every_knot_after_it_and_replans_run(planner):
+    held = planner.with_goal_at(3, hold=True)
+    starts = mp.random_starts(planner.maze, 2, seed=0)
+    cond = held.conditions(starts)
+    assert sorted(cond) == [0] + list(range(3, planner.knots)) and held.goal_index == 3
+    plans = held.plan(starts, seed=0)
+    np.testing.assert_allclose(plans[:, 3:, :2], np.broadcast_to(planner.maze.goal_xy, (2, planner.knots - 3, 2)),
+                               atol=1e-5)
+    assert not planner.with_goal_at(planner.knots - 1, hold=True).hold_goal
+    out = replan_episodes(planner, starts, FORMULAS[:2], unguided, ReplanConfig(period=planner.stride * 2,
+                          horizon="arrival_padded"), seed=0, steps=120)
+    assert out.states.shape == (2, 121, 4) and out.replans >= 1
+
+
 @pytest.mark.parametrize("method", ["ltldog_s_path", "ltldog_s_tracked"])
 def test_the_trace_methods_guide_by_the_value_of_their_trace(planner, method):
     """Their guides read the plan's path or C1's tracked execution of it (not the knots), to
@@ -189,3 +225,13 @@ def test_closed_loop_rows_plan_with_the_replan_sections_planner(tmp_path, monkey
     rows = maze_trials(run, "umaze", ["ltldog_s_tracked", "ltldog_s_tracked_replan"], formula_sets=("train",),
                        n_trials=1)
     assert set(rows.method) == {"ltldog_s_tracked", "ltldog_s_tracked_replan"} and rows.rollout_sat.notna().all()
+
+
+def test_a_planner_trained_on_padded_windows_replans_at_every_period(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    padded = ensure_planner(SMOKE.override(planner={"goal_knots": "padded"}), "umaze", progress=False)
+    assert padded.identity["planner"]["goal_knots"] == "padded"
+    starts = mp.random_starts(padded.maze, 2, seed=1)
+    out = replan_episodes(padded, starts, FORMULAS[:2], unguided,
+                          ReplanConfig(period=padded.stride, horizon="arrival_padded"), seed=0, steps=padded.stride * 4)
+    assert out.replans == 3 and np.isfinite(out.states).all()

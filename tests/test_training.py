@@ -139,3 +139,16 @@ def test_a_cooldown_falls_to_zero_and_starts_with_the_constant_rate_run():
     shorter_cool = run_meta(TrainConfig(steps=80, batch_size=8, lr=1e-3, warmup=10, cooldown=40), 0)
     assert not starts(shorter_cool, 80, run_meta(cool, 0), 100)  # its rate fell earlier
     assert starts(constant, 40, run_meta(TrainConfig(steps=60, batch_size=8, lr=1e-3, warmup=10), 0), 60)
+
+
+def test_bf16_on_a_cpu_without_bf16_instructions_warns_once_asked():
+    from ltldog.experiments.train import cpu_has_bf16, warn_slow_bf16
+
+    plain = "processor\t: 0\nflags\t\t: fpu sse2 avx2 avx512f\n"
+    native = "processor\t: 0\nflags\t\t: fpu avx2 avx512f avx512_bf16\n"
+    assert cpu_has_bf16(plain) is False and cpu_has_bf16(native) is True
+    assert cpu_has_bf16("model name : something without flags") is None
+    with pytest.warns(RuntimeWarning, match="bf16"):
+        assert warn_slow_bf16(TrainConfig(steps=1, batch_size=1, bf16=True), plain)
+    assert not warn_slow_bf16(TrainConfig(steps=1, batch_size=1, bf16=True), native)
+    assert not warn_slow_bf16(TrainConfig(steps=1, batch_size=1, bf16=False), plain)

@@ -110,3 +110,28 @@ def test_lengths_cut_each_batch_to_a_random_multiple_with_the_goal_last(data):
     assert seen == {8, 12, 16}
     with pytest.raises(ValueError, match="two multiples"):
         window_batches(dataset, dataset.split()[0], "lengths", 16)
+
+
+def test_padded_windows_take_any_length_and_hold_the_goal_at_rest(data):
+    from ltldog.data.windows import padded_length
+    from ltldog.experiments.train import window_batches
+
+    maze, stream = data
+    dataset = WindowDataset(stream, maze, knots=16, stride=4)
+    rest = dataset.normalizer.normalize(np.zeros(6))
+    seen = set()
+    for k in range(60):
+        x0, cond = window_batches(dataset, dataset.split()[0], "padded", 4)(np.random.default_rng(k), 5)
+        last = min(cond.keys() - {0})  # the last real knot: pinned, and every knot after it
+        assert sorted(cond) == [0] + list(range(last, x0.shape[1])) and x0.shape[1] == padded_length(last + 1, 4, 16)
+        held = x0[:, last + 1:].numpy()
+        np.testing.assert_allclose(held[..., 2:4], np.broadcast_to(x0[:, last:last + 1, 2:4].numpy(), held[..., 2:4].shape))
+        np.testing.assert_allclose(held[..., :2], np.broadcast_to(rest[:2], held[..., :2].shape), atol=1e-6)
+        np.testing.assert_allclose(held[..., 4:], np.broadcast_to(rest[4:], held[..., 4:].shape), atol=1e-6)
+        for key in cond:
+            np.testing.assert_array_equal(cond[key].numpy(), x0[:, key, 2:].numpy())
+        seen.add(last + 1)
+    assert seen == set(range(2, 17))
+    assert [padded_length(n, 4, 16) for n in (2, 8, 9, 13, 16)] == [8, 8, 12, 16, 16]
+    with pytest.raises(ValueError, match="cannot pad"):
+        padded_length(17, 4, 16)

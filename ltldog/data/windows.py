@@ -26,6 +26,14 @@ MAZE2D_FIELDS = {"action": slice(0, ACTION_DIM), "observation": slice(ACTION_DIM
                  "position": slice(ACTION_DIM, ACTION_DIM + 2), "velocity": slice(ACTION_DIM + 2, TRANSITION_DIM)}
 
 
+def padded_length(knots: int, multiple: int, full: int) -> int:
+    """The plan length a plan of `knots` knots is padded to (its goal held after it): the next
+    multiple of `multiple` (the U-Net's downsampling), at least two multiples, at most `full`."""
+    if not 2 <= knots <= full or full % multiple:
+        raise ValueError(f"cannot pad {knots} knots into plans of at most {full} in multiples of {multiple}")
+    return min(full, max(2 * multiple, -(-knots // multiple) * multiple))
+
+
 def endpoint_conditions(x0, action_dim: int = ACTION_DIM) -> dict:
     """Inpainting targets of windows x0 (B, H, transition): their first and last observation."""
     return {0: x0[:, 0, action_dim:], x0.shape[1] - 1: x0[:, -1, action_dim:]}

@@ -40,6 +40,9 @@ class DataConfig:
     streams: tuple[int, ...] | dict[str, tuple[int, ...]] = field(default=(), metadata={"key": "unless_default"})
 
 
+GOAL_KNOTS = ("last", "any", "lengths", "padded")
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Diffuser (reference/official-code.md §2): `horizon_steps` raw environment steps per
@@ -50,8 +53,10 @@ class PlannerConfig:
     (`ltldog.models.map_features`). `goal_knots` (this project's option): which knot of a
     training window is pinned as its goal, "last" (Diffuser) or "any" (a random knot per batch,
     the knots after it free), so that a goal pinned inside a plan is honoured (the "pinned"
-    closed-loop horizon, `ReplanConfig`), or "lengths" (each batch's windows cut to a random
-    length, the goal at the last knot: the "remaining" horizon's shorter plans)."""
+    closed-loop horizon, `ReplanConfig`), "lengths" (each batch's windows cut to a random
+    length, the goal at the last knot: the "remaining" horizon's shorter plans) or "padded"
+    (cut to any length and padded to one the U-Net takes by holding the goal: the
+    "arrival_padded" horizon's plans of any length)."""
     horizon_steps: int | dict[str, int] = field(default_factory=lambda: _per_maze(256, 384, 512))
     stride: int = 1
     dim: int = 32
@@ -62,8 +67,8 @@ class PlannerConfig:
     goal_knots: str = field(default="last", metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
-        if self.goal_knots not in ("last", "any", "lengths"):
-            raise ValueError(f"PlannerConfig.goal_knots must be 'last', 'any' or 'lengths', got {self.goal_knots!r}")
+        if self.goal_knots not in GOAL_KNOTS:
+            raise ValueError(f"PlannerConfig.goal_knots must be one of {GOAL_KNOTS}, got {self.goal_knots!r}")
 
     @property
     def knots(self) -> int:
@@ -202,7 +207,7 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
-HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "arrival_rounded", "fixed")
+HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "arrival_rounded", "arrival_padded", "fixed")
 
 
 @dataclass(frozen=True)
@@ -218,10 +223,13 @@ class ReplanConfig:
     lengths, `PlannerConfig.goal_knots="lengths"`), "arrival" (the goal due when the first plan
     had it: a replan plans exactly the steps left when that is a length the U-Net takes, else
     the current plan goes on; for such a planner too), "arrival_rounded" (a replan every
-    period, the plan length the U-Net takes nearest after that arrival time) or "fixed" (the
-    whole horizon ahead at every replan). `goal_knots`: the planner the closed loop plans with,
-    the profile's with `PlannerConfig.goal_knots` set to this ("lengths": trained on several
-    plan lengths, so that every replan's length is in distribution)."""
+    period, the plan length the U-Net takes nearest after that arrival time), "arrival_padded"
+    (a replan every period with exactly the steps left to that arrival, padded to a length the
+    U-Net takes by holding the goal; for a planner trained with `goal_knots="padded"`) or
+    "fixed" (the whole horizon ahead at every replan). `goal_knots`: the planner the closed
+    loop plans with, the profile's with `PlannerConfig.goal_knots` set to this ("lengths":
+    trained on several plan lengths, so that every replan's length is in distribution;
+    "padded": on every length, padded)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"

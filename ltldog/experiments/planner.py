@@ -55,8 +55,9 @@ class Planner:
     observation (x, y, vx, vy)]; `normalizer` maps them to world units. `stride`: raw steps
     between knots; `max_knot_step`: the longest knot-to-knot position step of the training
     windows (normalised), for refinement; `identity`: what the cached model was built from;
-    `goal_knot`: the knot the goal is pinned at (None: the last; the knots after it are free and
-    `positions`, so every formula value, ends there)."""
+    `goal_knot`: the knot the goal is pinned at (None: the last; the knots after it are free,
+    or with `hold_goal` pinned to the goal too, and `positions`, so every formula value, ends
+    there)."""
 
     diffusion: GaussianDiffusion
     normalizer: Normalizer
@@ -67,6 +68,7 @@ class Planner:
     identity: dict = dataclasses.field(default_factory=dict)
     device: str | torch.device = "cpu"
     goal_knot: int | None = None
+    hold_goal: bool = False
 
     def __post_init__(self) -> None:
         self.diffusion = self.diffusion.to(self.device).eval()
@@ -79,12 +81,15 @@ class Planner:
         """The same planner planning `knots` knots (goal pinned at the last)."""
         return dataclasses.replace(self, diffusion=self.diffusion.with_knots(knots))
 
-    def with_goal_at(self, knot: int) -> "Planner":
+    def with_goal_at(self, knot: int, *, hold: bool = False) -> "Planner":
         """The same planner with the goal pinned at `knot` (1 .. knots - 1) instead of the last
-        knot: the plan keeps the trained length, and its formula values read knots 0 .. `knot`."""
+        knot: the plan keeps its length, and its formula values read knots 0 .. `knot`. `hold`:
+        the goal is pinned at every knot after it as well (as a planner trained with
+        `goal_knots="padded"` saw its padded windows); else those knots are free."""
         if not 1 <= knot < self.knots:
             raise ValueError(f"goal knot {knot} is outside 1 .. {self.knots - 1}")
-        return dataclasses.replace(self, goal_knot=None if knot == self.knots - 1 else knot)
+        last = knot == self.knots - 1
+        return dataclasses.replace(self, goal_knot=None if last else knot, hold_goal=hold and not last)
 
     @property
     def goal_index(self) -> int:
@@ -103,11 +108,13 @@ class Planner:
 
     def conditions(self, starts: np.ndarray) -> Cond:
         """Inpainting targets: each start state (B, 4) at knot 0, the goal with zero velocity at
-        `goal_index` (the last knot unless pinned earlier)."""
+        `goal_index` (the last knot unless pinned earlier; with `hold_goal`, every knot from it on)."""
         obs = self.normalizer["observation"]
         goal = np.broadcast_to(np.r_[self.maze.goal_xy, 0.0, 0.0], starts.shape)
         norm = lambda s: torch.tensor(obs.normalize(np.asarray(s, dtype=float)), dtype=torch.float32)  # noqa: E731
-        return {0: norm(starts).to(self.device), self.goal_index: norm(goal).to(self.device)}
+        goal_knots = range(self.goal_index, self.knots) if self.hold_goal else [self.goal_index]
+        target = norm(goal).to(self.device)
+        return {0: norm(starts).to(self.device), **{k: target for k in goal_knots}}
 
     def positions(self, x: torch.Tensor) -> torch.Tensor:
         """(B, H, 6) normalised plans -> (B, H, 2) world xy, differentiable (clipped as Diffuser);

@@ -13,8 +13,10 @@ episode's end (rounded up to what the U-Net takes), "within" to a plan that ends
 steps left to it, at the steps where that is a length the U-Net takes, and otherwise the
 current plan goes on (for a planner trained on several lengths); "arrival_rounded" replans at
 every period, with the plan length the U-Net takes nearest after that arrival time (so the
-arrival moves by less than the U-Net's multiple of knots); "fixed" puts the goal a
-whole horizon ahead at every replan.
+arrival moves by less than the U-Net's multiple of knots); "arrival_padded" replans at every
+period with exactly the steps left to that arrival, the plan padded to a length the U-Net takes
+by holding the goal (for a planner trained on such padded windows, `goal_knots="padded"`);
+"fixed" puts the goal a whole horizon ahead at every replan.
 An episode whose formula progression has decided (`true` or `false`) is replanned unguided: its
 plan only heads for the goal. All episodes are planned
 together; one simulator is reused, set to each episode's state in turn (a point mass's state
@@ -30,6 +32,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from ..data.windows import padded_length
 from ..envs.control import rollout
 from ..ltl import Formula, check, progress, verdict
 from .configs import ReplanConfig
@@ -163,6 +166,13 @@ def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner | Non
         return planner.with_knots(knots) if fits else None
     if policy == "arrival_rounded":
         return _rounded_arrival(planner, total, t)
+    if policy == "arrival_padded":
+        knots = ((planner.knots - 1) * planner.stride - t) // planner.stride + 1
+        if knots < 2:  # at or past the arrival: the plan holds the goal
+            return None
+        length = padded_length(knots, planner.knot_multiple, planner.knots)
+        padded = planner.with_knots(length)
+        return padded if knots == length else padded.with_goal_at(knots - 1, hold=True)
     if policy in ("remaining", "within"):
         return planner.with_knots(remaining_knots(total - t, planner.stride, planner.knots, planner.knot_multiple,
                                                   up=policy == "remaining"))

@@ -18,6 +18,7 @@ import copy
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
@@ -27,7 +28,7 @@ import torch
 from tqdm import tqdm
 
 from .. import __version__
-from ..data.windows import ACTION_DIM, endpoint_conditions
+from ..data.windows import ACTION_DIM, MAZE2D_FIELDS, TRANSITION_DIM, endpoint_conditions, padded_length
 from ..integrity import usable, verified_file
 from ..models.diffusion import GaussianDiffusion
 from ..models.loading import load_weights
@@ -60,16 +61,24 @@ def window_batches(dataset, index: np.ndarray, goal_knots: str = "last", multipl
     conditioning; `goal_knots="any"` pins a random knot per batch (1 .. knots - 1) as the goal
     instead of the last; `goal_knots="lengths"` cuts each batch's windows to a random length (a
     multiple of `multiple`, the U-Net's downsampling, from two multiples to the whole window)
-    with the goal at its last knot, so plans shorter than the window are in distribution."""
+    with the goal at its last knot, so plans shorter than the window are in distribution;
+    `goal_knots="padded"` cuts them to any length L >= 2 and pads them to `padded_length` by
+    holding the goal (the last knot's position, at rest, action zero), every knot from L - 1 on
+    pinned, so a plan of any length is in distribution (the "arrival_padded" replan horizon)."""
     index = np.asarray(index)
-    lengths = np.arange(2 * multiple, dataset.knots + 1, multiple) if goal_knots == "lengths" else None
-    if lengths is not None and not len(lengths):
+    lengths = {"lengths": np.arange(2 * multiple, dataset.knots + 1, multiple),
+               "padded": np.arange(2, dataset.knots + 1)}.get(goal_knots)
+    if goal_knots == "lengths" and not len(lengths):
         raise ValueError(f"goal_knots='lengths': windows of {dataset.knots} knots are shorter than two multiples of {multiple}")
+    rest = (torch.as_tensor(dataset.normalizer.normalize(np.zeros(TRANSITION_DIM)), dtype=torch.float32)
+            if goal_knots == "padded" else None)
 
     def draw(rng: np.random.Generator, size: int):
         x0 = torch.from_numpy(dataset.batch(index[rng.integers(len(index), size=size)]))
         if lengths is not None:
             x0 = x0[:, : int(rng.choice(lengths))]
+        if goal_knots == "padded":
+            return held_goal(x0, padded_length(x0.shape[1], multiple, dataset.knots), rest)
         cond = endpoint_conditions(x0)
         if goal_knots == "any":
             last = x0.shape[1] - 1
@@ -77,6 +86,18 @@ def window_batches(dataset, index: np.ndarray, goal_knots: str = "last", multipl
             cond = {0: cond[0], goal: x0[:, goal, ACTION_DIM:]}
         return x0, cond
     return draw
+
+
+def held_goal(x0: torch.Tensor, length: int, rest: torch.Tensor) -> tuple[torch.Tensor, dict]:
+    """Windows x0 (B, L, transition) padded to `length` knots with their last position held at
+    rest (`rest`: a normalised transition of zero action and velocity), and their conditioning:
+    the first knot, and every knot from the last real one on."""
+    hold = x0[:, -1:].clone()
+    hold[..., :ACTION_DIM] = rest[:ACTION_DIM]
+    hold[..., MAZE2D_FIELDS["velocity"]] = rest[MAZE2D_FIELDS["velocity"]]
+    last = x0.shape[1] - 1
+    x0 = torch.cat([x0, hold.expand(-1, length - x0.shape[1], -1)], dim=1)
+    return x0, {0: x0[:, 0, ACTION_DIM:], **{k: x0[:, k, ACTION_DIM:] for k in range(last, length)}}
 
 
 def diffusion_loss(diffusion: GaussianDiffusion, batch, generator) -> torch.Tensor:
@@ -137,6 +158,37 @@ def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: d
     return best
 
 
+BF16_FLAGS = ("avx512_bf16", "amx_bf16")  # x86 instructions that make CPU bf16 matmuls native
+
+
+def cpu_has_bf16(cpuinfo: str | None = None) -> bool | None:
+    """Whether this CPU has native bf16 instructions (`BF16_FLAGS`, read from /proc/cpuinfo's
+    flags or `cpuinfo`'s text); None where that cannot be told (no /proc/cpuinfo, another arch)."""
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo") as fh:
+                cpuinfo = fh.read()
+        except OSError:
+            return None
+    flags = [line.split(":", 1)[1].split() for line in cpuinfo.splitlines()
+             if line.startswith("flags") and ":" in line]
+    if not flags:
+        return None
+    return any(flag in flags[0] for flag in BF16_FLAGS)
+
+
+def warn_slow_bf16(config: TrainConfig, cpuinfo: str | None = None) -> bool:
+    """Warn (and return True) when `config` asks for bf16 autocast on a CPU without bf16
+    instructions, where it runs about 2x slower than fp32 (benchmarks/README.md)."""
+    if not config.bf16 or cpu_has_bf16(cpuinfo) is not False:
+        return False
+    warnings.warn("bf16 autocast on a CPU without avx512_bf16 / amx_bf16 runs about 2x slower than fp32; "
+                  "the profile's bf16 is part of the cache key, so keep it to reuse its artifacts, or train "
+                  "faster (another key) with profile.override(planner_train={'bf16': False}, "
+                  "value_train={'bf16': False})", RuntimeWarning, stacklevel=3)
+    return True
+
+
 def compile_requested(compile: bool | None = None) -> bool:
     """`compile`, or when None the environment variable LTLDOG_COMPILE ("1": on)."""
     if compile is None:
@@ -169,6 +221,7 @@ def train(model: torch.nn.Module, draw, loss_fn, config: TrainConfig, checkpoint
     `compile`: see the module's docstring.
     """
     meta = run_meta(config, seed, meta)
+    warn_slow_bf16(config)
     ema = copy.deepcopy(model).requires_grad_(False)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     step_loss = torch.compile(loss_fn) if compile_requested(compile) else loss_fn

@@ -55,6 +55,9 @@ def test_the_posterior_variant_reads_the_regressor_s_value_model_through_the_den
     assert isinstance(plain, LearnedGuidance) and isinstance(through, LearnedPosteriorGuidance)
     assert through.value_model == plain.value_model  # one trained model serves both
     assert through.posterior.recompute and through.posterior.scale == profile.posterior.scale_recompute
+    both = guidance("ltldog_r_until_form_posterior", profile, task)
+    assert isinstance(both, LearnedPosteriorGuidance)
+    assert both.value_model == guidance("ltldog_r_until_form", profile, task).value_model  # the Until-form model
 
 
 def test_the_build_jobs_make_the_value_models_the_protocol_reads():

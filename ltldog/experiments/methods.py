@@ -55,6 +55,7 @@ METHODS = {m.name: m for m in (
     Method("ltldog_r_until_form", "regressor", graph_form="until"),  # formulas encoded in Until (not in the paper)
     # LTLDoG-R's value model in LTLDoG-S's posterior form: read at t = 0 on the denoiser's x0 (not in the paper)
     Method("ltldog_r_posterior", "regressor", through_denoiser=True),
+    Method("ltldog_r_until_form_posterior", "regressor", graph_form="until", through_denoiser=True),  # both
     Method("ltldog_s_path", "posterior", recompute=True, trace="path"),  # the path C1 is given (not in the paper)
     Method("ltldog_s_tracked", "posterior", recompute=True, trace="tracked"),  # what C1 will execute (not in the paper)
     Method("ltldog_s_path_replan", "posterior", recompute=True, trace="path", replan=True),

@@ -86,8 +86,7 @@ def remaining_knots(steps: int, stride: int, full: int, multiple: int, *, up: bo
     """Knots covering `steps` more environment steps, rounded up (`up`; down: knots whose
     plan ends within them) to a multiple of `multiple` (at least two multiples), at most `full`."""
     if up:
-        knots = -(-steps // stride) + 1
-        return min(full, max(2 * multiple, -(-knots // multiple) * multiple))
+        return padded_length(min(full, -(-steps // stride) + 1), multiple, full)
     return min(full, max(2 * multiple, (steps // stride + 1) // multiple * multiple))
 
 
@@ -160,14 +159,14 @@ def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner | Non
     if policy == "fixed":
         return planner
     if policy == "arrival":
-        steps = (planner.knots - 1) * planner.stride - t  # to the first plan's arrival
+        steps = _to_arrival(planner, t)
         knots = steps // planner.stride + 1
         fits = steps >= 0 and knots % planner.knot_multiple == 0 and knots >= 2 * planner.knot_multiple
         return planner.with_knots(knots) if fits else None
     if policy == "arrival_rounded":
         return _rounded_arrival(planner, total, t)
     if policy == "arrival_padded":
-        knots = ((planner.knots - 1) * planner.stride - t) // planner.stride + 1
+        knots = _to_arrival(planner, t) // planner.stride + 1
         if knots < 2:  # at or past the arrival: the plan holds the goal
             return None
         length = padded_length(knots, planner.knot_multiple, planner.knots)
@@ -179,11 +178,16 @@ def _horizon(planner: Planner, policy: str, total: int, t: int) -> Planner | Non
     return planner.with_goal_at(min(planner.knots - 1, max(1, -(-(total - t) // planner.stride))))
 
 
+def _to_arrival(planner: Planner, t: int) -> int:
+    """Environment steps from step `t` to the first plan's arrival (negative past it)."""
+    return (planner.knots - 1) * planner.stride - t
+
+
 def _rounded_arrival(planner: Planner, total: int, t: int) -> Planner | None:
     """"arrival_rounded": the plan length nearest after the first plan's arrival that the U-Net
     takes (before it if that would pass the episode's end); None once past the arrival or
     where even the shortest plan would end after the episode."""
-    steps = (planner.knots - 1) * planner.stride - t
+    steps = _to_arrival(planner, t)
     if steps <= 0:
         return None
     m, need = planner.knot_multiple, steps // planner.stride + 1

@@ -179,10 +179,11 @@ def cpu_has_bf16(cpuinfo: str | None = None) -> bool | None:
 
 def warn_slow_bf16(config: TrainConfig, cpuinfo: str | None = None) -> bool:
     """Warn (and return True) when `config` asks for bf16 autocast on a CPU without bf16
-    instructions, where it runs about 2x slower than fp32 (benchmarks/README.md)."""
+    instructions, where it runs 2x (the planner) to 13-19x (the value model) slower than fp32
+    (benchmarks/README.md)."""
     if not config.bf16 or cpu_has_bf16(cpuinfo) is not False:
         return False
-    warnings.warn("bf16 autocast on a CPU without avx512_bf16 / amx_bf16 runs about 2x slower than fp32; "
+    warnings.warn("bf16 autocast on a CPU without avx512_bf16 / amx_bf16 runs 2-19x slower than fp32; "
                   "the profile's bf16 is part of the cache key, so keep it to reuse its artifacts, or train "
                   "faster (another key) with profile.override(planner_train={'bf16': False}, "
                   "value_train={'bf16': False})", RuntimeWarning, stacklevel=3)

@@ -4,11 +4,13 @@ crossing a wall, and the protocol's targets (held-out shapes against Diffuser's,
 the Table III formulas).
 
     python benchmarks/generalisation_variants.py [--profile laptop] [--maze umaze]
-        [--methods diffuser ltldog_r ltldog_r_posterior] [--value-train F=V ...] [--posterior F=V ...]
+        [--methods diffuser ltldog_r ltldog_r_posterior] [--value-train F=V ...] [--value F=V ...]
+        [--posterior F=V ...]
 
 e.g. `--value-train bf16=0` trains the value models in fp32 (another cache key: about 2x faster
-on a CPU without bf16 instructions, benchmarks/README.md). Value models missing from the cache
-are trained first (one thread: set OMP_NUM_THREADS).
+on a CPU without bf16 instructions, benchmarks/README.md) and `--value model_seed=1` another
+training of each value model (its initial weights and batches) on the same targets. Value models
+missing from the cache are trained first (one thread: set OMP_NUM_THREADS).
 """
 from __future__ import annotations
 
@@ -48,9 +50,10 @@ def main() -> None:
     ap.add_argument("--maze", default="umaze")
     ap.add_argument("--methods", nargs="+", default=["diffuser", "ltldog_r", "ltldog_r_posterior"])
     ap.add_argument("--value-train", nargs="*", default=[], help="value-model training fields, e.g. bf16=0")
+    ap.add_argument("--value", nargs="*", default=[], help="value-model fields, e.g. model_seed=1")
     ap.add_argument("--posterior", nargs="*", default=[], help="LTLDoG-S fields (ltldog_r_posterior reads them)")
     args = ap.parse_args()
-    profile = get_profile(args.profile).override(value_train=fields(args.value_train),
+    profile = get_profile(args.profile).override(value_train=fields(args.value_train), value=fields(args.value),
                                                  posterior=fields(args.posterior))
     tic = time.perf_counter()
     result = table(generalisation_trials(Run(profile, progress=False), args.maze, args.methods))

@@ -93,6 +93,20 @@ def test_posterior_guide_leaves_satisfied_plans_alone():
     assert torch.equal(plain, guided)
 
 
+@pytest.mark.parametrize("recompute", [False, True])
+def test_posterior_guide_runs_no_pass_that_nothing_reads(recompute):
+    """Per guided step on a value that never turns positive: the first check, the gradient, and a
+    check (and, recomputed, a gradient) between repeats, none after the last."""
+    d = tiny(T=4)
+    cond = {0: torch.zeros(3, 4), 15: torch.zeros(3, 4)}
+    calls = []
+    never = lambda x0, rows: calls.append(torch.is_grad_enabled()) or x0[:, :, 2].mean(1) - 10  # noqa: E731
+    sample(d, cond, PosteriorGuide(never, n_guide_steps=3, t_stopgrad=0, recompute=recompute),
+           generator=torch.Generator().manual_seed(0))
+    per_step = [False, True, False, False] + ([True, True] if recompute else [])
+    assert sorted(calls) == sorted(per_step * 4)
+
+
 def test_a_margin_keeps_guiding_plans_that_satisfy_without_room_to_spare():
     d = tiny(T=6)
     cond = {0: torch.zeros(4, 4), 15: torch.zeros(4, 4)}

@@ -145,3 +145,16 @@ def test_the_target_recipe_is_in_the_key_and_in_the_computation():
     cold = compute_targets(windows, UMAZE, task.train_formulas, index, a.targets.recipe, progress=False)
     soft = compute_targets(windows, UMAZE, task.train_formulas, index, b.targets.recipe, progress=False)
     assert not np.allclose(cold, soft)
+
+
+def test_a_model_seed_is_another_training_on_the_same_targets(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    profile = get_profile("smoke")
+    task = Task("umaze", "ltl", tuple(formula_set("Until_1_2_1_1", PROPS, 3, seed=1)))
+    base, again = value_model_spec(profile, task), value_model_spec(profile.override(value={"model_seed": 1}), task)
+    assert "model_seed" not in str(value_model_folder(base)[1])  # the default keeps the existing cache keys
+    assert value_model_folder(base)[0] != value_model_folder(again)[0]
+    first, second = ensure_value_model(base, progress=False), ensure_value_model(again, progress=False)
+    assert len(list((tmp_path / "value_targets").glob("*.npy"))) == 1  # the targets are shared
+    weights = [p for p in first.state_dict() if p.endswith("weight")][0]
+    assert not torch.equal(first.state_dict()[weights], second.state_dict()[weights])

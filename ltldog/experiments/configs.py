@@ -163,11 +163,14 @@ class ValueConfig:
     "meanmax", the project's; "mean"; "flatten", the authors' Maze2d net; reference §6),
     how many training windows get targets (the authors: all), the target recipe, and the form
     formulas reach the graph encoder in ("as_written"; "until": F, G, W, R rewritten in Until,
-    `ltldog.ltl.shapes.until_form`)."""
+    `ltldog.ltl.shapes.until_form`), and `model_seed`: another draw of the network's initial
+    weights and training batches on the same targets (0: the run seed's own), to measure how
+    much a result owes to one training."""
     pool: str = "meanmax"
     windows: int = 10**9
     targets: TargetRecipe = field(default_factory=TargetRecipe)
     graph_form: str = field(default="as_written", metadata={"key": "unless_default"})
+    model_seed: int = field(default=0, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)

@@ -85,6 +85,7 @@ class ValueModelSpec:
     train: TrainConfig
     profile_name: str = field(default="", metadata={"key": False})
     graph_form: str = field(default="as_written", metadata={"key": "unless_default"})
+    model_seed: int = field(default=0, metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
         if self.graph_form not in GRAPH_FORMS:
@@ -109,7 +110,7 @@ def value_model_spec(profile: Profile, task: Task, kind: str = "regressor", seed
                          planner.stride, value.windows, tuple(task.train_formulas), value.targets, seed)
     return ValueModelSpec(targets, kind, planner.dim, tuple(planner.dim_mults), pool or value.pool,
                           planner.n_diffusion_steps, for_maze(profile.value_train, task.maze_name), profile.name,
-                          graph_form or value.graph_form)
+                          graph_form or value.graph_form, value.model_seed)
 
 
 def window_subset(index: np.ndarray, n: int) -> np.ndarray:
@@ -193,13 +194,19 @@ def saved_value_model(spec: ValueModelSpec) -> dict:
     return load_checkpoint(folder / "model.pt", identity, rebuild=_rebuild(spec))
 
 
+def _stream_names(spec: ValueModelSpec) -> tuple:
+    """The names of the model's init and train seed streams (a `model_seed` adds one)."""
+    names = (f"value-{spec.kind}", spec.targets.maze_name)
+    return names + ((f"model-seed-{spec.model_seed}",) if spec.model_seed else ())
+
+
 def ensure_value_model(spec: ValueModelSpec, *, progress: bool = True) -> ValueModel:
     """The trained (EMA) value model of `spec`, built through the cache."""
     folder, identity = value_model_folder(spec)
     final = folder / "model.pt"
     task = Task(spec.targets.maze_name, spec.targets.regions, spec.targets.formulas)
     n_features = len(vocabulary(list(task.maze().regions)))
-    init = seeds.stream(spec.targets.seed, "init", f"value-{spec.kind}", spec.targets.maze_name)
+    init = seeds.stream(spec.targets.seed, "init", *_stream_names(spec))
     model = seeded(init, lambda: build_value_model(spec, n_features))
     rebuild = _rebuild(spec)
     with build_lock(folder):
@@ -253,7 +260,7 @@ def _train_value_model(model: ValueModel, spec: ValueModelSpec, task: Task, iden
         return draw
 
     name = spec.targets.maze_name
-    meta, train_seed = {"model": identity}, seeds.stream(spec.targets.seed, "train", f"value-{spec.kind}", name)
+    meta, train_seed = {"model": identity}, seeds.stream(spec.targets.seed, "train", *_stream_names(spec))
     state = train(model, batches(index, targets), lambda m, batch, gen: m.loss(batch, gen), spec.train,
                   folder / "train.pt", seed=train_seed, meta=meta, held_out=batches(held, held_targets),
                   progress=progress,

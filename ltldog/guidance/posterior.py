@@ -80,9 +80,11 @@ class PosteriorGuide(Guide):
         x_s = x_s.clone()
         sub = {k: v[rows] for k, v in cond.items()}
         grad = self._grad(diffusion, x_t[rows], t, sub, rows)
-        for _ in range(self.n_guide_steps):
+        for repeat in range(self.n_guide_steps):
             moved = apply_conditioning(x_s[rows] + self.scale * grad, sub, diffusion.action_dim)
             x_s[rows] = moved
+            if repeat == self.n_guide_steps - 1:  # no repeat left to stop: its check would be discarded
+                break
             still = self._unsatisfied(diffusion, moved, t, s, sub, rows)
             if not still.any():
                 break

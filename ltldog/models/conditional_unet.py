@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .helpers import Conv1dBlock, SinusoidalPosEmb, downsample, upsample
+from .helpers import Conv1dBlock, Mish, SinusoidalPosEmb, downsample, upsample
 
 
 class FiLMResidualBlock(nn.Module):
@@ -23,7 +23,7 @@ class FiLMResidualBlock(nn.Module):
         super().__init__()
         self.first = Conv1dBlock(in_ch, out_ch, kernel, n_groups)
         self.second = Conv1dBlock(out_ch, out_ch, kernel, n_groups)
-        self.film = nn.Sequential(nn.Mish(), nn.Linear(cond_dim, 2 * out_ch))
+        self.film = nn.Sequential(Mish(), nn.Linear(cond_dim, 2 * out_ch))
         self.residual = nn.Conv1d(in_ch, out_ch, 1) if in_ch != out_ch else nn.Identity()
 
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
@@ -38,7 +38,7 @@ class ConditionalUnet1D(nn.Module):
         super().__init__()
         self.global_cond_dim = global_cond_dim
         self.step_embedding = nn.Sequential(SinusoidalPosEmb(step_embed_dim),
-                                            nn.Linear(step_embed_dim, 4 * step_embed_dim), nn.Mish(),
+                                            nn.Linear(step_embed_dim, 4 * step_embed_dim), Mish(),
                                             nn.Linear(4 * step_embed_dim, step_embed_dim))
         cond_dim = step_embed_dim + global_cond_dim
         dims = [action_dim, *down_dims]

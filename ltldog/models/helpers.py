@@ -26,6 +26,56 @@ class SinusoidalPosEmb(nn.Module):
         return torch.cat([args.sin(), args.cos()], dim=-1)  # (B, dim)
 
 
+# Above this input, mish(x) = x in float32 (tanh(softplus(20)) = 1 - 8e-18); it also keeps
+# exp(x) ** 2 finite.
+_MISH_LINEAR = 20.0
+
+
+def _mish_parts(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(exp(x), tanh(softplus(x))) with one exponential: tanh(log(1 + e)) = n / (n + 2), n = e (e + 2)."""
+    e = x.clamp(max=_MISH_LINEAR).exp_()
+    n = (e + 2).mul_(e)
+    return e, n.div_(n + 2)
+
+
+class _MishFunction(torch.autograd.Function):
+    """Mish with its closed-form derivative, tanh(sp(x)) + x sigmoid(x) (1 - tanh(sp(x))^2)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        e, tsp = _mish_parts(x)
+        ctx.save_for_backward(x, e, tsp)
+        return x * tsp
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        x, e, tsp = ctx.saved_tensors
+        sigmoid_x = e / (e + 1)
+        return (1 - tsp * tsp).mul_(sigmoid_x).mul_(x).add_(tsp).mul_(grad)
+
+
+def mish(x: torch.Tensor) -> torch.Tensor:
+    """x tanh(softplus(x)), as `torch.nn.functional.mish` to float32 rounding (tested), with one
+    exponential and few temporaries. On CPUs where torch's tanh / log1p are slow (an AVX2 EPYC) it
+    runs 2-3x faster than torch's, which makes a laptop U-Net's training step 1.15-1.2x and its
+    no-grad forward (a reverse step) 1.3x faster (benchmarks/mish_speed.py). Half precision,
+    whose range the square of exp(20) exceeds, goes through torch's own."""
+    if x.dtype == torch.float16:
+        return nn.functional.mish(x)
+    if torch.is_grad_enabled() and x.requires_grad:
+        return _MishFunction.apply(x)
+    e = x.clamp(max=_MISH_LINEAR).exp_()
+    n = (e + 2).mul_(e)
+    return n.div_(e.copy_(n).add_(2)).mul_(x)
+
+
+class Mish(nn.Module):
+    """`mish` as a module: a drop-in for `torch.nn.Mish` (no parameters, so state dicts match)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return mish(x)
+
+
 class Conv1dBlock(nn.Module):
     """Conv1d -> GroupNorm -> Mish, length preserved."""
 
@@ -34,7 +84,7 @@ class Conv1dBlock(nn.Module):
         self.block = nn.Sequential(
             nn.Conv1d(in_ch, out_ch, kernel, padding=kernel // 2),
             nn.GroupNorm(min(n_groups, out_ch), out_ch),
-            nn.Mish(),
+            Mish(),
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from .conditional_unet import FiLMResidualBlock
-from .helpers import SinusoidalPosEmb, downsample
+from .helpers import Mish, SinusoidalPosEmb, downsample
 from .regressor import FormulaEncoder
 
 POLICY_POOLS = ("meanmax", "mean")
@@ -29,7 +29,7 @@ class PolicyValueNet(nn.Module):
             raise ValueError(f"pool must be one of {POLICY_POOLS}, got {pool!r}")
         self.global_cond_dim, self.pool = global_cond_dim, pool
         self.step_embedding = nn.Sequential(SinusoidalPosEmb(step_embed_dim),
-                                            nn.Linear(step_embed_dim, 4 * step_embed_dim), nn.Mish(),
+                                            nn.Linear(step_embed_dim, 4 * step_embed_dim), Mish(),
                                             nn.Linear(4 * step_embed_dim, step_embed_dim))
         cond_dim = step_embed_dim + global_cond_dim
         dims = [action_dim, *down_dims]
@@ -40,7 +40,7 @@ class PolicyValueNet(nn.Module):
             for k, (i, o) in enumerate(zip(dims[:-1], dims[1:])))
         self.formula = FormulaEncoder(n_features=n_formula_features, out_dim=formula_dim)
         features = down_dims[-1] * (2 if pool == "meanmax" else 1)
-        self.head = nn.Sequential(nn.Linear(features + formula_dim, hidden), nn.Mish(), nn.Linear(hidden, 1))
+        self.head = nn.Sequential(nn.Linear(features + formula_dim, hidden), Mish(), nn.Linear(hidden, 1))
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, global_cond: torch.Tensor,
                 formula_emb: torch.Tensor) -> torch.Tensor:

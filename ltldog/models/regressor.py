@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from ..ltl.graph import N_RELATIONS, FormulaGraph
-from .helpers import SinusoidalPosEmb, downsample
+from .helpers import Mish, SinusoidalPosEmb, downsample
 from .temporal import ResidualTemporalBlock
 
 
@@ -74,7 +74,7 @@ class TrajectoryEncoder(nn.Module):
             raise ValueError("pool='flatten' needs the trajectory length: pass knots=")
         dims = [transition_dim, *(dim * m for m in dim_mults)]
         self.time_mlp = nn.Sequential(
-            SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), nn.Mish(), nn.Linear(dim * 4, dim))
+            SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), Mish(), nn.Linear(dim * 4, dim))
         self.levels = nn.ModuleList(
             nn.ModuleList([ResidualTemporalBlock(a, b, dim, kernel), ResidualTemporalBlock(b, b, dim, kernel),
                            downsample(b)]) for a, b in zip(dims[:-1], dims[1:]))
@@ -111,7 +111,7 @@ class ValueNet(nn.Module):
                                             pool=pool, knots=knots)
         self.formula = FormulaEncoder(n_features=n_formula_features, out_dim=formula_dim)
         self.head = nn.Sequential(
-            nn.Linear(self.trajectory.out_dim + dim + formula_dim, hidden), nn.Mish(), nn.Linear(hidden, 1))
+            nn.Linear(self.trajectory.out_dim + dim + formula_dim, hidden), Mish(), nn.Linear(hidden, 1))
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, formula_emb: torch.Tensor) -> torch.Tensor:
         """x (B, H, transition), t (B,), formula_emb (B, formula_dim) -> (B,) predicted value."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .helpers import Conv1dBlock, SinusoidalPosEmb, downsample, upsample
+from .helpers import Conv1dBlock, Mish, SinusoidalPosEmb, downsample, upsample
 
 
 class ResidualTemporalBlock(nn.Module):
@@ -18,7 +18,7 @@ class ResidualTemporalBlock(nn.Module):
         super().__init__()
         self.first = Conv1dBlock(in_ch, out_ch, kernel)
         self.second = Conv1dBlock(out_ch, out_ch, kernel)
-        self.time_mlp = nn.Sequential(nn.Mish(), nn.Linear(embed_dim, out_ch))
+        self.time_mlp = nn.Sequential(Mish(), nn.Linear(embed_dim, out_ch))
         self.residual = nn.Conv1d(in_ch, out_ch, 1) if in_ch != out_ch else nn.Identity()
 
     def forward(self, x: torch.Tensor, t_emb: torch.Tensor) -> torch.Tensor:
@@ -36,7 +36,7 @@ class TemporalUnet(nn.Module):
         in_out = list(zip(dims[:-1], dims[1:]))
         self.n_downsamples = len(in_out) - 1
         self.time_mlp = nn.Sequential(
-            SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), nn.Mish(), nn.Linear(dim * 4, dim))
+            SinusoidalPosEmb(dim), nn.Linear(dim, dim * 4), Mish(), nn.Linear(dim * 4, dim))
         self.downs = nn.ModuleList()
         for k, (d_in, d_out) in enumerate(in_out):
             last = k == len(in_out) - 1

@@ -3,12 +3,15 @@ starts outside the test set.
 
     python benchmarks/pusht_guidance.py [--method ltldog_s] [--scales 0.02 0.05 0.1 0.2]
         [--steps 5] [--starts 10] [--first-seed 200000] [--profile laptop]
-        [--task h16|h192] [--every 1] [--replan 48:0.5 96:0.5] [--unguided]
+        [--task h16|h192] [--every 1] [--held-out] [--replan 48:0.5 96:0.5] [--unguided]
 
 The profile's policy for `--task` (H16: the 10 avoidance formulas; H192: every `--every`-th of
 the 30 training Until formulas) plans each formula from `--starts` starts drawn as the test
 starts are (`initial_state(seed, "ltl")`) but from seeds `--first-seed` on, far from the
-authors' test seeds 100000-100049. One markdown row per setting: satisfaction of the executed
+authors' test seeds 100000-100049. `--held-out` (H192) plans Table IV's 6 held-out formulas
+instead; with `--first-seed 100000 --starts 50` a row is then that table's held-out column at
+another setting (the same episodes and noise), for a setting already chosen on the tuning
+starts. One markdown row per setting: satisfaction of the executed
 agent positions (exact, the authors' reading), the score, sampling seconds and denoiser rows
 per episode. `--replan PERIOD:DEPTH` adds, per scale, the closed loop with formula progression
 (`pusht_replan`: a replan every PERIOD actions, warm-started at DEPTH of the diffusion steps).
@@ -53,14 +56,17 @@ def main() -> None:
     ap.add_argument("--profile", default="laptop")
     ap.add_argument("--task", default="h16", choices=["h16", "h192"])
     ap.add_argument("--every", type=int, default=1, help="H192: every k-th training formula")
+    ap.add_argument("--held-out", action="store_true", help="H192: the 6 held-out formulas instead")
     ap.add_argument("--replan", type=replan_config, nargs="*", default=[], metavar="PERIOD:DEPTH")
     ap.add_argument("--no-open-loop", action="store_true", help="only the --replan rows")
     ap.add_argument("--unguided", action="store_true", help="also a row for the unguided policy")
     args = ap.parse_args()
     profile = get_profile(args.profile)
     policy = ensure_policy(profile, args.task, progress=False)
+    if args.held_out and args.task != "h192":
+        ap.error("--held-out is Table IV's held-out set: it needs --task h192")
     training = avoidance_formulas() if args.task == "h16" else temporal_formulas()[0]
-    formulas = training[::args.every]
+    formulas = (temporal_formulas()[1] if args.held_out else training)[::args.every]
     starts = list(range(args.first_seed, args.first_seed + args.starts))
     base = pusht_guidance(args.method, profile, args.task, training)
     print(f"{args.method} on {args.task}: {len(formulas)} formulas x {len(starts)} starts from seed {args.first_seed}, "

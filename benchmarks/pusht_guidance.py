@@ -61,10 +61,10 @@ def main() -> None:
     ap.add_argument("--no-open-loop", action="store_true", help="only the --replan rows")
     ap.add_argument("--unguided", action="store_true", help="also a row for the unguided policy")
     args = ap.parse_args()
-    profile = get_profile(args.profile)
-    policy = ensure_policy(profile, args.task, progress=False)
     if args.held_out and args.task != "h192":
         ap.error("--held-out is Table IV's held-out set: it needs --task h192")
+    profile = get_profile(args.profile)
+    policy = ensure_policy(profile, args.task, progress=False)
     training = avoidance_formulas() if args.task == "h16" else temporal_formulas()[0]
     formulas = (temporal_formulas()[1] if args.held_out else training)[::args.every]
     starts = list(range(args.first_seed, args.first_seed + args.starts))

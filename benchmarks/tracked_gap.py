@@ -6,7 +6,7 @@ plans whose own predicted trace does not satisfy the formula.
 
 The profile's planner plans the first `--formulas` of each Table III formula set from seeded
 random starts (as `replan_sweep.py`: starts seed 7, noise seed 11) with the method's guide;
-each plan is then read three ways: the trace the guide optimised (C1's positions under the
+each plan is then read two ways: the trace the guide optimised (C1's positions under the
 fitted linear point-mass model, `control.c1_tracked`), and the MuJoCo rollout of C1 (the
 table's rollout). One row per set: satisfaction (exact LTLf) of the predicted and the executed
 trace, how often they disagree in each direction, and how far the executed positions stray from

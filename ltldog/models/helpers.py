@@ -31,11 +31,10 @@ class SinusoidalPosEmb(nn.Module):
 _MISH_LINEAR = 20.0
 
 
-def _mish_parts(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(exp(x), tanh(softplus(x))) with one exponential: tanh(log(1 + e)) = n / (n + 2), n = e (e + 2)."""
+def _exp_and_n(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(e, n) = (exp(x), e (e + 2)), so that tanh(softplus(x)) = tanh(log(1 + e)) = n / (n + 2)."""
     e = x.clamp(max=_MISH_LINEAR).exp_()
-    n = (e + 2).mul_(e)
-    return e, n.div_(n + 2)
+    return e, (e + 2).mul_(e)
 
 
 class _MishFunction(torch.autograd.Function):
@@ -43,7 +42,8 @@ class _MishFunction(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x: torch.Tensor) -> torch.Tensor:
-        e, tsp = _mish_parts(x)
+        e, n = _exp_and_n(x)
+        tsp = n.div_(n + 2)
         ctx.save_for_backward(x, e, tsp)
         return x * tsp
 
@@ -64,9 +64,8 @@ def mish(x: torch.Tensor) -> torch.Tensor:
         return nn.functional.mish(x)
     if torch.is_grad_enabled() and x.requires_grad:
         return _MishFunction.apply(x)
-    e = x.clamp(max=_MISH_LINEAR).exp_()
-    n = (e + 2).mul_(e)
-    return n.div_(e.copy_(n).add_(2)).mul_(x)
+    e, n = _exp_and_n(x)
+    return n.div_(e.copy_(n).add_(2)).mul_(x)  # e's buffer holds n + 2: no third temporary
 
 
 class Mish(nn.Module):

@@ -2,12 +2,13 @@
 plans whose own predicted trace does not satisfy the formula.
 
     python benchmarks/tracked_gap.py [MAZE] [--profile laptop] [--formulas 40] [--method ltldog_s_tracked]
-        [--posterior F=V ...] [--tuning]
+        [--posterior F=V ...] [--tuning] [--model tracked|tracked_walls]
 
 The profile's planner plans the first `--formulas` of each Table III formula set from seeded
 random starts (as `replan_sweep.py`: starts seed 7, noise seed 11) with the method's guide;
 each plan is then read two ways: the trace the guide optimised (C1's positions under the
-fitted linear point-mass model, `control.c1_tracked`), and the MuJoCo rollout of C1 (the
+fitted linear point-mass model, `control.c1_tracked`; `--model tracked_walls`: the same
+model stopped by the walls, `control.WallBounds`), and the MuJoCo rollout of C1 (the
 table's rollout). One row per set: satisfaction (exact LTLf) of the predicted and the executed
 trace, how often they disagree in each direction, and how far the executed positions stray from
 the predicted ones (per episode the largest distance, world units: median / 90%). `--posterior`
@@ -39,6 +40,8 @@ def main() -> None:
     ap.add_argument("--method", default="ltldog_s_tracked")
     ap.add_argument("--posterior", nargs="*", default=[], help="LTLDoG-S fields, e.g. n_guide_steps=20")
     ap.add_argument("--tuning", action="store_true", help="formulas outside the evaluation sets")
+    ap.add_argument("--model", default="tracked", choices=["tracked", "tracked_walls"],
+                    help="the prediction the plans are read with: C1 under the linear model, or with the walls")
     args = ap.parse_args()
     profile = get_profile(args.profile).override(posterior=fields(args.posterior))
     planner = ensure_planner(profile, args.maze, progress=False)
@@ -47,7 +50,7 @@ def main() -> None:
     settings = guidance(args.method, profile, Task(args.maze, "ltl", tuple(sets["train"])))
     if args.tuning:
         sets = {"tuning": tuning_formulas(profile, maze, args.formulas)}
-    print(f"{args.maze}, {args.method}, posterior {fields(args.posterior)}, {args.formulas} formulas per set, "
+    print(f"{args.maze}, {args.method}, read with {args.model}, posterior {fields(args.posterior)}, {args.formulas} formulas per set, "
           f"{torch.get_num_threads()} threads\n")
     print("| formulas | predicted trace sat % [95%] | rollout sat % [95%] | predicted yes, rollout no % | "
           "predicted no, rollout yes % | rollout off the prediction: median / 90% |\n|---|---|---|---|---|---|")
@@ -56,7 +59,7 @@ def main() -> None:
         starts = mp.random_starts(maze, len(formulas), seed=7)
         plans = planner.plan(starts, method_guides(settings, planner, formulas, progress=False)[0], seed=11)
         with torch.no_grad():
-            predicted = planner.trace(planner.normalised(plans), "tracked").numpy()
+            predicted = planner.trace(planner.normalised(plans), args.model).numpy()
         rolled = mp.execute(maze, plans, stride=planner.stride)
         executed = np.stack([r.states[: predicted.shape[1], :2] for r in rolled])
         sat_model = check(formulas, maze.label(torch.as_tensor(predicted)).numpy() > 0, props)

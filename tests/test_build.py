@@ -75,6 +75,7 @@ def test_a_methods_guidance_follows_only_the_settings_it_uses():
     assert key(laptop, "ltldog_s_recompute") == key(wider, "ltldog_s_recompute")
     path = guidance("ltldog_s_tracked", laptop, task)
     assert path.trace == "tracked" and path.margin == laptop.posterior.trace_margin and path.recompute
+    assert key(laptop, "ltldog_s_tracked_walls") != key(laptop, "ltldog_s_tracked")
 
 
 def test_a_damaged_artifact_counts_as_missing(tmp_path, monkeypatch):

@@ -156,3 +156,26 @@ def test_c1s_tracked_path_follows_the_simulator_away_from_walls():
     tracked = c1_tracked(torch.as_tensor(plan)[None], point_mass_model("umaze"))[0].numpy()
     assert np.abs(executed[:, :2] - xy).max() > 0.1  # C1 does not follow the plan exactly ...
     np.testing.assert_allclose(tracked[:, :2], executed[:, :2], atol=0.03)  # ... and the model knows how not
+
+
+def test_c1s_tracked_path_stops_at_walls_as_the_simulator():
+    """A plan up through U-Maze's inner wall: MuJoCo's ball stops below it; the linear model
+    goes through, the model with `WallBounds` stops where the simulator does."""
+    from ltldog.envs.control import WallBounds, c1_tracked, point_mass_model, rollout
+
+    xy = np.concatenate([np.linspace([-1.0, -1.0], [-0.5, -1.0], 40), np.linspace([-0.5, -1.0], [-0.5, 1.0], 61)[1:]])
+    plan = np.concatenate([xy, np.gradient(xy, axis=0) / 0.01], axis=1)
+    executed = rollout(UMAZE, plan, "C1", steps=len(plan) - 1).states
+    linear = c1_tracked(torch.as_tensor(plan)[None], point_mass_model("umaze"))[0].numpy()
+    walls = c1_tracked(torch.as_tensor(plan)[None], point_mass_model("umaze"), WallBounds.of(UMAZE))[0].numpy()
+    assert executed[:, 1].max() < -0.55 and linear[-1, 1] > 0.5  # the wall's face is at y = -0.5
+    np.testing.assert_allclose(walls[:, :2], executed[:, :2], atol=0.03)
+    assert walls[-1, 3] == 0.0  # the velocity into the wall is gone
+
+
+def test_wall_bounds_open_sides_are_infinite():
+    from ltldog.envs.control import WallBounds
+
+    bounds = WallBounds.of(UMAZE)
+    x_lo, x_hi, y_lo, y_hi = bounds.table[1, 2]  # the top corridor's middle cell: walls above and below
+    assert np.isinf(x_lo) and np.isinf(x_hi) and y_hi == pytest.approx(1.5 - 0.1) and y_lo == pytest.approx(0.5 + 0.1)

@@ -14,7 +14,8 @@
 
 - `point_mass_model` and `c1_tracked`: a linear model of the point mass away from walls,
   fitted on simulated steps, and the states C1 reaches tracking a plan under it,
-  differentiable in the plan (so a guide can judge what C1 will execute).
+  differentiable in the plan (so a guide can judge what C1 will execute); `WallBounds` adds
+  the walls' contacts to it.
 
 States are world-frame (x, y, vx, vy); plans are (H, 4) arrays of such states.
 """
@@ -152,14 +153,63 @@ def point_mass_model(maze_name: str = "umaze", steps: int = 5000, seed: int = 0)
     return np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)[0]
 
 
-def c1_tracked(plans: torch.Tensor, model: np.ndarray) -> torch.Tensor:
+BALL_RADIUS = 0.1  # the point mass's sphere (gymnasium-robotics assets/point/point.xml)
+
+
+@dataclass(frozen=True)
+class WallBounds:
+    """Per cell (rows, cols, 4): the interval [x_lo, x_hi] x [y_lo, y_hi] the ball's centre can
+    reach from inside that cell before touching a wall beside it (+-inf where the side is open)."""
+    table: np.ndarray
+    rows: int
+    cols: int
+
+    @classmethod
+    def of(cls, maze: Maze, radius: float = BALL_RADIUS) -> "WallBounds":
+        rows, cols = maze.map.shape
+        wall = np.pad(np.asarray(maze.map) == 1, 1, constant_values=True)  # outside the map is wall
+        table = np.full((rows, cols, 4), np.inf)
+        table[..., 0] = table[..., 2] = -np.inf
+        for i in range(rows):
+            for j in range(cols):
+                left, right = j - cols / 2, j + 1 - cols / 2
+                bottom, top = rows / 2 - i - 1, rows / 2 - i
+                if wall[i + 1, j]:
+                    table[i, j, 0] = left + radius
+                if wall[i + 1, j + 2]:
+                    table[i, j, 1] = right - radius
+                if wall[i + 2, j + 1]:
+                    table[i, j, 2] = bottom + radius
+                if wall[i, j + 1]:
+                    table[i, j, 3] = top - radius
+        return cls(table, rows, cols)
+
+    def contact(self, before: torch.Tensor, after: torch.Tensor) -> torch.Tensor:
+        """States (B, 4) one step apart -> `after` with each coordinate that crossed a wall face
+        of `before`'s cell held on the face and its velocity into the wall removed (a frictionless,
+        inelastic contact; wall corners are not modelled)."""
+        j = torch.floor(before[:, 0].detach() + self.cols / 2).long().clamp(0, self.cols - 1)
+        i = torch.floor(self.rows / 2 - before[:, 1].detach()).long().clamp(0, self.rows - 1)
+        lim = torch.as_tensor(self.table, dtype=after.dtype, device=after.device)[i, j]
+        out = []
+        for axis in (0, 1):
+            pos, vel = after[:, axis], after[:, axis + 2]
+            lo, hi = lim[:, 2 * axis], lim[:, 2 * axis + 1]
+            out.append((torch.where(pos < lo, lo, torch.where(pos > hi, hi, pos)),
+                        torch.where(pos < lo, vel.clamp(min=0.0), torch.where(pos > hi, vel.clamp(max=0.0), vel))))
+        return torch.stack([out[0][0], out[1][0], out[0][1], out[1][1]], -1)
+
+
+def c1_tracked(plans: torch.Tensor, model: np.ndarray, walls: WallBounds | None = None) -> torch.Tensor:
     """(B, T, 4) raw-step world plans -> (B, T, 4) the states C1 reaches tracking each from its
-    first state under the linear `model` (`point_mass_model`), differentiable in the plans."""
+    first state under the linear `model` (`point_mass_model`), differentiable in the plans;
+    with `walls`, each step also stops at the walls of the cell it starts in (`WallBounds`)."""
     W = torch.as_tensor(model, dtype=plans.dtype, device=plans.device)
     x, out = plans[:, 0], [plans[:, 0]]
     for t in range(1, plans.shape[1]):
         action = ((plans[:, t, :2] - x[:, :2]) + (plans[:, t, 2:4] - x[:, 2:4])).clamp(-1.0, 1.0)
-        x = torch.cat([x, action], -1) @ W
+        nxt = torch.cat([x, action], -1) @ W
+        x = nxt if walls is None else walls.contact(x, nxt)
         out.append(x)
     return torch.stack(out, 1)
 

@@ -60,6 +60,9 @@ METHODS = {m.name: m for m in (
     Method("ltldog_s_tracked", "posterior", recompute=True, trace="tracked"),  # what C1 will execute (not in the paper)
     Method("ltldog_s_path_replan", "posterior", recompute=True, trace="path", replan=True),
     Method("ltldog_s_tracked_replan", "posterior", recompute=True, trace="tracked", replan=True),
+    # what C1 will execute, the walls' contacts included (not in the paper)
+    Method("ltldog_s_tracked_walls", "posterior", recompute=True, trace="tracked_walls"),
+    Method("ltldog_s_tracked_walls_replan", "posterior", recompute=True, trace="tracked_walls", replan=True),
 )}
 
 

@@ -20,7 +20,7 @@ import torch
 from .. import __version__
 from ..data.windows import ACTION_DIM, OBS_DIM, TRANSITION_DIM, Normalizer, WindowDataset
 from ..envs import maze2d
-from ..envs.control import c1_tracked, point_mass_model
+from ..envs.control import WallBounds, c1_tracked, point_mass_model
 from ..envs.maze2d import Maze
 from ..guidance import Guide, sample
 from ..integrity import usable, verified_file
@@ -37,7 +37,7 @@ from .maze_planning import upsample_plans
 from .profiles import Profile
 from .train import diffusion_loss, seeded, shorter_run, train, window_batches
 
-TRACES = ("knots", "path", "tracked")
+TRACES = ("knots", "path", "tracked", "tracked_walls")
 GuideFactory = Callable[[np.ndarray], Guide]  # batch rows -> the guide of those rows
 RefinerFactory = Callable[[np.ndarray], Callable[[torch.Tensor, Cond], torch.Tensor]]
 
@@ -135,7 +135,8 @@ class Planner:
         if kind == "path":
             return upsample_plans(self.positions(x), self.stride)
         states = upsample_plans(self._world(x, "observation"), self.stride)
-        return c1_tracked(states, point_mass_model(self.maze.name))[..., :2]
+        walls = WallBounds.of(self.maze) if kind == "tracked_walls" else None
+        return c1_tracked(states, point_mass_model(self.maze.name), walls)[..., :2]
 
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of
@@ -156,7 +157,8 @@ class Planner:
         Traces (`TRACES`): "knots", the planned positions; "path", the knots interpolated to every
         raw step (`maze_planning.upsample_plans`, what controller C1 is given; the same as the
         knots at stride 1); "tracked", the positions C1 reaches tracking that path under a
-        linear point-mass model (`control.c1_tracked`)."""
+        linear point-mass model (`control.c1_tracked`); "tracked_walls", the same model stopped
+        by the walls (`control.WallBounds`)."""
         if trace not in TRACES:
             raise ValueError(f"trace must be one of {TRACES}, got {trace!r}")
         props = list(self.maze.regions)

@@ -1,0 +1,43 @@
+"""Table III's rows for named methods on one maze, through the table's own trial cache.
+
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop]
+
+`ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
+noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
+the ones `make table3 CLOSED_LOOP=1` prints for these methods, and that notebook later reads
+the cached trials instead of planning again. One markdown row per method and set, exact LTLf.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from ltldog.experiments.ltl_table import maze_trials, table
+from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.run import Run
+
+METRICS = ("rollout_sat", "planning_sat", "goal_reached", "wall_cross", "reward", "evaluations")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("maze", nargs="?", default="umaze")
+    ap.add_argument("--methods", nargs="+", default=["ltldog_s_tracked_walls", "ltldog_s_tracked_walls_replan"])
+    ap.add_argument("--profile", default="laptop")
+    args = ap.parse_args()
+    run = Run(get_profile(args.profile))
+    print(f"{args.maze}, profile {args.profile}, {torch.get_num_threads()} torch threads\n")
+    print("| method | formulas | " + " | ".join(METRICS) + " | minutes |\n|---|---|" + "---|" * (len(METRICS) + 1))
+    for method in args.methods:
+        start = time.perf_counter()
+        result = table(maze_trials(run, args.maze, [method])).set_index(["formulas", "metric"])["mean"]
+        minutes = (time.perf_counter() - start) / 60
+        for set_name in result.index.get_level_values(0).unique():
+            cells = " | ".join(f"{result[(set_name, m)]:.1f}" for m in METRICS)
+            print(f"| {method} | {set_name} | {cells} | {minutes:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

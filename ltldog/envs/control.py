@@ -158,9 +158,10 @@ BALL_RADIUS = 0.1  # the point mass's sphere (gymnasium-robotics assets/point/po
 
 @dataclass(frozen=True)
 class WallBounds:
-    """Per cell (rows, cols, 4): the interval [x_lo, x_hi] x [y_lo, y_hi] the ball's centre can
-    reach from inside that cell before touching a wall beside it (+-inf where the side is open)."""
-    table: np.ndarray
+    """Per cell, `table` (rows, cols, 4): the interval [x_lo, x_hi] x [y_lo, y_hi] the ball's
+    centre can reach from inside that cell before touching a wall beside it (+-inf where the side
+    is open)."""
+    table: torch.Tensor
     rows: int
     cols: int
 
@@ -168,36 +169,29 @@ class WallBounds:
     def of(cls, maze: Maze, radius: float = BALL_RADIUS) -> "WallBounds":
         rows, cols = maze.map.shape
         wall = np.pad(np.asarray(maze.map) == 1, 1, constant_values=True)  # outside the map is wall
-        table = np.full((rows, cols, 4), np.inf)
-        table[..., 0] = table[..., 2] = -np.inf
-        for i in range(rows):
-            for j in range(cols):
-                left, right = j - cols / 2, j + 1 - cols / 2
-                bottom, top = rows / 2 - i - 1, rows / 2 - i
-                if wall[i + 1, j]:
-                    table[i, j, 0] = left + radius
-                if wall[i + 1, j + 2]:
-                    table[i, j, 1] = right - radius
-                if wall[i + 2, j + 1]:
-                    table[i, j, 2] = bottom + radius
-                if wall[i, j + 1]:
-                    table[i, j, 3] = top - radius
-        return cls(table, rows, cols)
+        x, y = maze.cell_to_xy(*np.indices((rows, cols)))  # cell centres; cells are 1 x 1
+        sides = [(wall[1:-1, :-2], x - 0.5 + radius, -np.inf), (wall[1:-1, 2:], x + 0.5 - radius, np.inf),
+                 (wall[2:, 1:-1], y - 0.5 + radius, -np.inf), (wall[:-2, 1:-1], y + 0.5 - radius, np.inf)]
+        table = np.stack([np.where(closed, face, open_) for closed, face, open_ in sides], -1)
+        return cls(torch.as_tensor(table), rows, cols)
+
+    def like(self, x: torch.Tensor) -> "WallBounds":
+        """The same bounds in `x`'s dtype and device."""
+        return WallBounds(self.table.to(x), self.rows, self.cols)
 
     def contact(self, before: torch.Tensor, after: torch.Tensor) -> torch.Tensor:
         """States (B, 4) one step apart -> `after` with each coordinate that crossed a wall face
         of `before`'s cell held on the face and its velocity into the wall removed (a frictionless,
         inelastic contact; wall corners are not modelled)."""
+        # the cell (row i, column j) holding `before`, as `Maze.xy_to_cell`
         j = torch.floor(before[:, 0].detach() + self.cols / 2).long().clamp(0, self.cols - 1)
         i = torch.floor(self.rows / 2 - before[:, 1].detach()).long().clamp(0, self.rows - 1)
-        lim = torch.as_tensor(self.table, dtype=after.dtype, device=after.device)[i, j]
-        out = []
-        for axis in (0, 1):
-            pos, vel = after[:, axis], after[:, axis + 2]
-            lo, hi = lim[:, 2 * axis], lim[:, 2 * axis + 1]
-            out.append((torch.where(pos < lo, lo, torch.where(pos > hi, hi, pos)),
-                        torch.where(pos < lo, vel.clamp(min=0.0), torch.where(pos > hi, vel.clamp(max=0.0), vel))))
-        return torch.stack([out[0][0], out[1][0], out[0][1], out[1][1]], -1)
+        lim = self.table[i, j]
+        pos = after[:, :2].clamp(lim[:, 0::2], lim[:, 1::2])
+        vel = after[:, 2:]
+        vel = torch.where(after[:, :2] < lim[:, 0::2], vel.clamp(min=0.0), vel)
+        vel = torch.where(after[:, :2] > lim[:, 1::2], vel.clamp(max=0.0), vel)
+        return torch.cat([pos, vel], -1)
 
 
 def c1_tracked(plans: torch.Tensor, model: np.ndarray, walls: WallBounds | None = None) -> torch.Tensor:
@@ -205,6 +199,7 @@ def c1_tracked(plans: torch.Tensor, model: np.ndarray, walls: WallBounds | None 
     first state under the linear `model` (`point_mass_model`), differentiable in the plans;
     with `walls`, each step also stops at the walls of the cell it starts in (`WallBounds`)."""
     W = torch.as_tensor(model, dtype=plans.dtype, device=plans.device)
+    walls = None if walls is None else walls.like(plans)
     x, out = plans[:, 0], [plans[:, 0]]
     for t in range(1, plans.shape[1]):
         action = ((plans[:, t, :2] - x[:, :2]) + (plans[:, t, 2:4] - x[:, 2:4])).clamp(-1.0, 1.0)

@@ -11,6 +11,7 @@ missing; an interrupted training resumes).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
@@ -135,8 +136,14 @@ class Planner:
         if kind == "path":
             return upsample_plans(self.positions(x), self.stride)
         states = upsample_plans(self._world(x, "observation"), self.stride)
-        walls = WallBounds.of(self.maze) if kind == "tracked_walls" else None
+        walls = self.wall_bounds if kind == "tracked_walls" else None
         return c1_tracked(states, point_mass_model(self.maze.name), walls)[..., :2]
+
+    @functools.cached_property
+    def wall_bounds(self) -> WallBounds:
+        """The maze's walls for the "tracked_walls" trace, built once per planner (`on` makes a
+        new one)."""
+        return WallBounds.of(self.maze)
 
     def normalised(self, plans: np.ndarray) -> torch.Tensor:
         """(B, H, 4) world states -> (B, H, 6) normalised plans, actions zero (the inverse of

@@ -1,6 +1,6 @@
 """Table III's rows for named methods on one maze, through the table's own trial cache.
 
-    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop]
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test]
 
 `ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
 noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
@@ -26,13 +26,14 @@ def main() -> None:
     ap.add_argument("maze", nargs="?", default="umaze")
     ap.add_argument("--methods", nargs="+", default=["ltldog_s_tracked_walls", "ltldog_s_tracked_walls_replan"])
     ap.add_argument("--profile", default="laptop")
+    ap.add_argument("--sets", nargs="+", default=None, help="formula sets (default both: train test)")
     args = ap.parse_args()
     run = Run(get_profile(args.profile))
     print(f"{args.maze}, profile {args.profile}, {torch.get_num_threads()} torch threads\n")
     print("| method | formulas | " + " | ".join(METRICS) + " | minutes |\n|---|---|" + "---|" * (len(METRICS) + 1))
     for method in args.methods:
         start = time.perf_counter()
-        result = table(maze_trials(run, args.maze, [method])).set_index(["formulas", "metric"])["mean"]
+        result = table(maze_trials(run, args.maze, [method], formula_sets=args.sets)).set_index(["formulas", "metric"])["mean"]
         minutes = (time.perf_counter() - start) / 60
         for set_name in result.index.get_level_values(0).unique():
             cells = " | ".join(f"{result[(set_name, m)]:.1f}" for m in METRICS)

@@ -179,3 +179,32 @@ def test_wall_bounds_open_sides_are_infinite():
     bounds = WallBounds.of(UMAZE)
     x_lo, x_hi, y_lo, y_hi = bounds.table[1, 2]  # the top corridor's middle cell: walls above and below
     assert np.isinf(x_lo) and np.isinf(x_hi) and y_hi == pytest.approx(1.5 - 0.1) and y_lo == pytest.approx(0.5 + 0.1)
+
+
+def test_selection_keeps_each_starts_best_scored_candidate():
+    from ltldog.experiments.planner import Selection
+
+    planner = tiny_planner()
+    planner.sampling = SamplingConfig(batch_size=4)
+    starts = np.array([[-1.0, -1.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0]])
+    # the plans' x at knot 3 as the score: the candidates are the unselected plans of each start
+    # repeated 4 times, drawn with the same noise in the same order
+    score = lambda index: lambda x: planner.world(x)[:, 3, 0]  # noqa: E731
+    candidates = planner.plan(np.repeat(starts, 4, axis=0), seed=5).reshape(2, 4, 8, 4)
+    chosen = planner.plan(starts, seed=5, select=Selection(4, score))
+    best = candidates[np.arange(2), candidates[:, :, 3, 0].argmax(1)]
+    np.testing.assert_allclose(chosen, best, atol=1e-5)
+    assert len(np.unique(candidates[:, :, 3, 0].round(4))) == 8  # the candidates differ
+    with pytest.raises(ValueError, match="at least one candidate"):
+        Selection(0, score)
+
+
+def test_execution_score_ranks_a_satisfying_execution_above_one_that_is_not():
+    from ltldog.experiments.methods import execution_score
+
+    path = np.tile(UMAZE.regions["p0"].centre, (40, 1))  # at rest in p0: C1 keeps it there
+    x0 = torch.zeros(2, 40, 6)
+    x0[..., 2:4] = torch.as_tensor(NORM["position"].normalize(np.stack([path, path])), dtype=torch.float32)
+    x0[..., 4:] = torch.as_tensor(NORM["velocity"].normalize(np.zeros((2, 40, 2))), dtype=torch.float32)
+    scores = execution_score(tiny_planner(), [parse("F p0"), parse("G !p0")])(x0)
+    assert 1 < scores[0] < 2 and 0 < scores[1] < 1

@@ -115,12 +115,15 @@ class PosteriorConfig:
     formulas outside the evaluation set (benchmarks/guidance_sweep.py). The variants
     that judge the plan's path or its tracked execution (`ltldog_s_path`, `ltldog_s_tracked`)
     guide until the value exceeds `trace_margin` (world units), chosen the same way
-    (benchmarks/guide_margin.py --trace path --tuning)."""
+    (benchmarks/guide_margin.py --trace path --tuning). `candidates`: the plans sampled per
+    start by the selecting variants (`ltldog_s_tracked_select`), of which the one whose predicted
+    execution satisfies the formula best is kept."""
     scale: float = 10.0
     n_guide_steps: int = 10
     t_stopgrad: int = 2
     scale_recompute: float = 1.0
     trace_margin: float = 0.05
+    candidates: int = field(default=3, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)

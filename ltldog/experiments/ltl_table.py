@@ -20,7 +20,7 @@ from ..paths import artifacts
 from . import maze_planning as mp
 from . import seeds
 from .configs import artifact_key
-from .methods import get_method, guidance, method_guides
+from .methods import get_method, guidance, method_guides, method_selection
 from .planner import Planner
 from .profiles import Profile
 from .run import Run
@@ -118,7 +118,8 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
                     counter = EvaluationCounter(planner)
                     guide, refiner = method_guides(settings, planner, per_row, progress=run.progress)
                     plans = planner.plan(starts, guide, refiner, seed=noise_seed, progress=run.progress,
-                                         desc=f"{maze_name} {method} {set_name}")
+                                         desc=f"{maze_name} {method} {set_name}",
+                                         select=method_selection(settings, planner, per_row))
                     cost = {"evaluations": np.full(len(per_row), counter.rows / len(per_row))}
                     counter.close()
                     metrics = {**trial_metrics(planner.maze, plans, per_row, controller=controller,
@@ -145,7 +146,8 @@ def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, s
     and the planning cost per episode (denoiser evaluations)."""
     out = replan_episodes(planner, starts, formulas,
                           lambda now, fs: method_guides(settings, now, fs, progress=False)[0], profile.replan,
-                          seed=seed, progress_bar=progress)
+                          seed=seed, progress_bar=progress,
+                          selects=lambda now, fs: method_selection(settings, now, fs))
     metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None, stride=planner.stride)
     rolled = mp.satisfaction(planner.maze, out.states, formulas)
     return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],

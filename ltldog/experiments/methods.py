@@ -10,14 +10,15 @@ that `Planner.plan` takes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
+import torch
 
 from ..guidance import CBFGuide, PosteriorGuide, refine, square_barrier
-from ..ltl import Formula
+from ..ltl import Formula, check
 from .configs import CBFConfig, LearnedGuidanceConfig
-from .planner import GuideFactory, Planner, RefinerFactory
+from .planner import GuideFactory, Planner, RefinerFactory, Selection
 from .profiles import Profile
 from .value_model import (Task, ValueModelSpec, clean_value_fn, ensure_value_model, learned_guides,
                           value_model_spec)
@@ -37,6 +38,7 @@ class Method:
     replan: bool = False  # executed closed loop, replanning with the progressed formula (profile.replan)
     trace: str = "knots"  # LTLDoG-S: what the value reads (Planner.formula_value); past knots, to posterior.trace_margin
     through_denoiser: bool = False  # LTLDoG-R: the value model reads the predicted clean plan (the project's variant)
+    select: bool = False  # LTLDoG-S: best of posterior.candidates plans by their predicted execution (the project's)
 
 
 METHODS = {m.name: m for m in (
@@ -63,6 +65,9 @@ METHODS = {m.name: m for m in (
     # what C1 will execute, the walls' contacts included (not in the paper)
     Method("ltldog_s_tracked_walls", "posterior", recompute=True, trace="tracked_walls"),
     Method("ltldog_s_tracked_walls_replan", "posterior", recompute=True, trace="tracked_walls", replan=True),
+    # the tracked guide, the best of several plans kept by the walls model's prediction (not in the paper)
+    Method("ltldog_s_tracked_select", "posterior", recompute=True, trace="tracked", select=True),
+    Method("ltldog_s_tracked_select_replan", "posterior", recompute=True, trace="tracked", replan=True, select=True),
 )}
 
 
@@ -76,6 +81,7 @@ class PosteriorGuidance:
     refine: bool
     trace: str = field(default="knots", metadata={"key": "unless_default"})
     margin: float = field(default=0.0, metadata={"key": "unless_default"})
+    candidates: int = field(default=1, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -117,7 +123,7 @@ def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidan
     if m.guide == "posterior":
         return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
                                  m.recompute, m.semantics, m.refine, m.trace,
-                                 0.0 if m.trace == "knots" else p.trace_margin)
+                                 0.0 if m.trace == "knots" else p.trace_margin, p.candidates if m.select else 1)
     spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool, graph_form=m.graph_form)
     if m.through_denoiser:
         return LearnedPosteriorGuidance(PosteriorGuidance(p.scale_recompute, p.n_guide_steps, p.t_stopgrad, True,
@@ -140,6 +146,28 @@ def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formu
     if isinstance(settings, LearnedPosteriorGuidance):
         return learned_posterior_guides(model, planner.maze, formulas, settings.posterior), None
     return learned_guides(model, planner.maze, formulas, settings.guide), None
+
+
+def method_selection(settings: Guidance, planner: Planner, formulas: Sequence[Formula]) -> Selection | None:
+    """The `Planner.plan` selection of a method with several candidates per start (None: one)."""
+    if not isinstance(settings, PosteriorGuidance) or settings.candidates <= 1:
+        return None
+    return Selection(settings.candidates, lambda index: execution_score(planner, [formulas[i] for i in index]))
+
+
+def execution_score(planner: Planner, formulas: Sequence[Formula]) -> Callable[[torch.Tensor], np.ndarray]:
+    """Scores of plans (n, H, 6) by what C1 is predicted to execute (the "tracked_walls" trace):
+    in (1, 2) where that trace satisfies its row's formula (exact LTLf), in (0, 1) where not;
+    within each, increasing with the trace's soft formula value."""
+    props = list(planner.maze.regions)
+    value = planner.formula_value(formulas, trace="tracked_walls")
+
+    def score(x: torch.Tensor) -> np.ndarray:
+        with torch.no_grad():
+            labels = planner.maze.label(planner.trace(x, "tracked_walls")).cpu().numpy() > 0
+            soft = value(x).double().cpu().numpy()
+        return check(list(formulas), labels, props).astype(float) + 0.5 + np.arctan(soft) / np.pi
+    return score
 
 
 def posterior_guides(planner: Planner, formulas: Sequence[Formula], settings: PosteriorGuidance) -> GuideFactory:
@@ -179,4 +207,4 @@ def cbf_guide(planner: Planner, config: CBFConfig = CBFConfig()) -> CBFGuide:
                     k=config.k, margin=config.margin)
 
 
-__all__ = ["METHODS", "Method", "Guidance", "guidance", "method_guides", "get_method", "cbf_guide"]
+__all__ = ["METHODS", "Method", "Guidance", "guidance", "method_guides", "method_selection", "execution_score", "get_method", "cbf_guide"]

@@ -43,6 +43,18 @@ GuideFactory = Callable[[np.ndarray], Guide]  # batch rows -> the guide of those
 RefinerFactory = Callable[[np.ndarray], Callable[[torch.Tensor, Cond], torch.Tensor]]
 
 
+@dataclass(frozen=True)
+class Selection:
+    """Best of `candidates` plans per start: `score(index)` maps the normalised plans of batch
+    rows `index` (n, H, 6) to (n,) scores, higher is better; each start keeps its best."""
+    candidates: int
+    score: Callable[[np.ndarray], Callable[[torch.Tensor], np.ndarray]]
+
+    def __post_init__(self) -> None:
+        if self.candidates < 1:
+            raise ValueError(f"a selection needs at least one candidate, got {self.candidates}")
+
+
 class Policy(Protocol):
     """What a table needs of a trained policy: plans (B, H, state) from a batch of starts."""
 
@@ -180,26 +192,33 @@ class Planner:
 
     def plan(self, starts: np.ndarray, guide: GuideFactory | None = None, refiner: RefinerFactory | None = None,
              *, seed: int, progress: bool = False, desc: str = "planning", init: np.ndarray | None = None,
-             init_step: int | None = None) -> np.ndarray:
+             init_step: int | None = None, select: Selection | None = None) -> np.ndarray:
         """World plans (B, H, 4) from `starts` (B, 4) to the maze goal, sampled in batches of
         `sampling.batch_size` with noise from `seed`. `guide(index)` returns the guide of the
         batch rows `index` (so each chunk gets its own rows' formulas); `refiner(index)` a
         function (x, cond) -> x applied to the sampled plans. `init` (B, H, 4) world plans to
-        warm-start from, noised to diffusion step `init_step` (`guidance.sample`)."""
+        warm-start from, noised to diffusion step `init_step` (`guidance.sample`). `select`:
+        sample `select.candidates` plans per start (their rows repeat the start's index, so
+        guides and scores read its formula) and keep the best scored."""
         if init is not None:
             init = self.normalised(init)
         out = []
         gen = torch.Generator(device=self.device).manual_seed(seed)
-        size = self.sampling.batch_size
+        k = 1 if select is None else select.candidates
+        size = max(1, self.sampling.batch_size // k)
         for lo in range(0, len(starts), size):
             index = np.arange(lo, min(lo + size, len(starts)))
-            cond = self.conditions(starts[index])
-            x = sample(self.diffusion, cond, None if guide is None else guide(index),
+            rows = np.repeat(index, k)
+            cond = self.conditions(starts[rows])
+            x = sample(self.diffusion, cond, None if guide is None else guide(rows),
                        sampling_steps=self.sampling.sampling_steps, eta=self.sampling.eta, generator=gen,
                        progress=progress, desc=f"{desc} {lo // size + 1}/{-(-len(starts) // size)}",
-                       init=None if init is None else init[index], init_step=init_step)
+                       init=None if init is None else init[rows], init_step=init_step)
             if refiner is not None:
-                x = refiner(index)(x, cond)
+                x = refiner(rows)(x, cond)
+            if select is not None and k > 1:
+                best = np.asarray(select.score(rows)(x)).reshape(len(index), k).argmax(1)
+                x = x.reshape(len(index), k, *x.shape[1:])[torch.arange(len(index)), torch.as_tensor(best)]
             out.append(self.world(x))
         return np.concatenate(out)
 
@@ -300,5 +319,5 @@ def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: di
                    device=device)
 
 
-__all__ = ["ArtifactMismatch", "Planner", "Policy", "build_diffusion", "ensure_planner", "load_planner",
+__all__ = ["ArtifactMismatch", "Planner", "Policy", "Selection", "build_diffusion", "ensure_planner", "load_planner",
            "planner_identity"]

@@ -37,7 +37,7 @@ from ..envs.control import rollout
 from ..ltl import Formula, check, progress, verdict
 from .configs import ReplanConfig
 from .maze_planning import upsample_plans
-from .planner import GuideFactory, Planner
+from .planner import GuideFactory, Planner, Selection
 
 
 @dataclass
@@ -92,10 +92,14 @@ def remaining_knots(steps: int, stride: int, full: int, multiple: int, *, up: bo
 
 def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
                     guides: Callable[[Planner, list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
-                    *, seed: int, steps: int | None = None, progress_bar: bool = False) -> ReplanEpisodes:
+                    *, seed: int, steps: int | None = None, progress_bar: bool = False,
+                    selects: Callable[[Planner, list[Formula]], Selection | None] | None = None) -> ReplanEpisodes:
     """Execute one episode per start (B, 4) and formula, replanning every `config.period`
     steps with the progressed formulas; `guides(planner, formulas)` makes the guide factory of a
-    list of per-row formulas for the planner of that replan (None: unguided). `steps`: the episode length (default the maze's)."""
+    list of per-row formulas for the planner of that replan (None: unguided), `selects` likewise
+    its `Planner.plan` selection among several candidates (None: one plan). `steps`: the episode
+    length (default the maze's)."""
+    selects = selects or (lambda now, fs: None)
     maze, stride = planner.maze, planner.stride
     if config.period % stride:
         raise ValueError(f"replan period {config.period} is not a multiple of the planner's stride {stride}")
@@ -108,7 +112,7 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
     counter, seconds, replans = EvaluationCounter(planner), 0.0, 0
     tic = time.perf_counter()
     now = _horizon(planner, config.horizon, total, 0)
-    plans = now.plan(starts, guides(now, left), seed=seed)
+    plans = now.plan(starts, guides(now, left), seed=seed, select=selects(now, left))
     seconds += time.perf_counter() - tic
     first_plans = plans
     states, rewards = [np.asarray(starts, dtype=float)], []
@@ -139,7 +143,7 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             init = shifted(plans, n // stride)[:, :now.knots]
             init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
-            plans = _replan(now, states[-1], left, guides, seed=seed + 1 + replans,
+            plans = _replan(now, states[-1], left, guides, selects, seed=seed + 1 + replans,
                             init=None if config.warm_depth >= 1.0 else init, init_step=depth)
             seconds += time.perf_counter() - tic
             replans += 1
@@ -198,17 +202,19 @@ def _rounded_arrival(planner: Planner, total: int, t: int) -> Planner | None:
     return None
 
 
-def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, *, seed: int,
+def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, selects, *, seed: int,
             init: np.ndarray | None, init_step: int) -> np.ndarray:
-    """New plans from `states`: the episodes whose formula is still open guided by it, the
-    decided ones unguided (they only head for the goal)."""
+    """New plans from `states`: the episodes whose formula is still open guided by it (and
+    selected among candidates by `selects`), the decided ones unguided (they only head for the goal)."""
     open_rows = np.array([verdict(f) is None for f in formulas])
     plans = np.zeros((len(states), planner.knots, 4))
     for rows, guided in ((np.flatnonzero(open_rows), True), (np.flatnonzero(~open_rows), False)):
         if len(rows):
-            plans[rows] = planner.plan(states[rows], guides(planner, [formulas[i] for i in rows]) if guided else None,
+            chosen = [formulas[i] for i in rows]
+            plans[rows] = planner.plan(states[rows], guides(planner, chosen) if guided else None,
                                        seed=seed, init=None if init is None else init[rows],
-                                       init_step=None if init is None else init_step)
+                                       init_step=None if init is None else init_step,
+                                       select=selects(planner, chosen) if guided else None)
     return plans
 
 

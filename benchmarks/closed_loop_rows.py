@@ -1,6 +1,6 @@
 """Table III's rows for named methods on one maze, through the table's own trial cache.
 
-    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test]
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--csv results/closed_loop_umaze_laptop.csv]
 
 `ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
 noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
+import pandas as pd
 import torch
 
 from ltldog.experiments.ltl_table import maze_trials, table
@@ -27,17 +29,25 @@ def main() -> None:
     ap.add_argument("--methods", nargs="+", default=["ltldog_s_tracked_walls", "ltldog_s_tracked_walls_replan"])
     ap.add_argument("--profile", default="laptop")
     ap.add_argument("--sets", nargs="+", default=None, help="formula sets (default both: train test)")
+    ap.add_argument("--csv", default=None, help="also write the rows in the tidy schema to this CSV")
     args = ap.parse_args()
     run = Run(get_profile(args.profile))
     print(f"{args.maze}, profile {args.profile}, {torch.get_num_threads()} torch threads\n")
     print("| method | formulas | " + " | ".join(METRICS) + " | minutes |\n|---|---|" + "---|" * (len(METRICS) + 1))
+    tidy = []
     for method in args.methods:
         start = time.perf_counter()
-        result = table(maze_trials(run, args.maze, [method], formula_sets=args.sets)).set_index(["formulas", "metric"])["mean"]
+        tidy.append(table(maze_trials(run, args.maze, [method], formula_sets=args.sets)))
+        result = tidy[-1].set_index(["formulas", "metric"])["mean"]
         minutes = (time.perf_counter() - start) / 60
         for set_name in result.index.get_level_values(0).unique():
             cells = " | ".join(f"{result[(set_name, m)]:.1f}" for m in METRICS)
             print(f"| {method} | {set_name} | {cells} | {minutes:.1f} |", flush=True)
+    if args.csv:
+        out = Path(args.csv)
+        tmp = out.with_name(out.name + ".tmp")
+        pd.concat(tidy, ignore_index=True).to_csv(tmp, index=False)
+        tmp.replace(out)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ model stopped by the walls, `control.WallBounds`), and the MuJoCo rollout of C1 
 table's rollout). One row per set: satisfaction (exact LTLf) of the predicted and the executed
 trace, how often they disagree in each direction, and how far the executed positions stray from
 the predicted ones (per episode the largest distance, world units: median / 90%). `--posterior`
-changes LTLDoG-S's fields (e.g. n_guide_steps=20); `--tuning` plans formulas outside the
+changes LTLDoG-S's fields (e.g. n_guide_steps=20, or candidates=5 for the selecting methods); `--tuning` plans formulas outside the
 evaluation sets instead (`ltl_table.tuning_formulas`), to choose a setting on.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ import torch
 
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments.ltl_table import evaluation_formulas, tuning_formulas
-from ltldog.experiments.methods import guidance, method_guides
+from ltldog.experiments.methods import guidance, method_guides, method_selection
 from ltldog.experiments.planner import ensure_planner
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.profiles import parse_fields as fields
@@ -57,7 +57,8 @@ def main() -> None:
     for set_name in sets:
         formulas = sets[set_name][: args.formulas]
         starts = mp.random_starts(maze, len(formulas), seed=7)
-        plans = planner.plan(starts, method_guides(settings, planner, formulas, progress=False)[0], seed=11)
+        plans = planner.plan(starts, method_guides(settings, planner, formulas, progress=False)[0], seed=11,
+                             select=method_selection(settings, planner, formulas))
         with torch.no_grad():
             predicted = planner.trace(planner.normalised(plans), args.model).numpy()
         rolled = mp.execute(maze, plans, stride=planner.stride)

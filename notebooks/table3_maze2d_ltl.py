@@ -67,7 +67,8 @@ if pooling_ablation and "ltldog_r_meanpool" not in methods:
 
 # %%
 shards = range(n_shards) if shard is None else [shard]
-closed_loop_methods = ["ltldog_s_tracked", "ltldog_s_tracked_replan"] if closed_loop else []
+closed_loop_methods = (["ltldog_s_tracked", "ltldog_s_tracked_replan", "ltldog_s_tracked_select",
+                        "ltldog_s_tracked_select_replan"] if closed_loop else [])
 trials = pd.concat([maze_trials(run, name, methods + (closed_loop_methods if name in closed_loop_mazes else []),
                                 n_trials=n_trials, shard=(k, n_shards))
                     for name in mazes for k in shards], ignore_index=True)
@@ -126,8 +127,10 @@ cells(result[result.metric.isin(["planning_sat", "planning_sat_dtl", "wall_cross
 # C1 will execute (`ltldog_s_tracked`: the plan's path rolled through a fitted point-mass model
 # of C1's tracking) open loop, and the same closed loop (`ltldog_s_tracked_replan`: replanned at
 # the first plan's arrival time with the formula that remains, by the profile's `replan`
-# planner); their planning satisfaction reads the knots as every row's does, and their
-# rollouts are what they are for (docs/closed-loop.md).
+# planner); `ltldog_s_tracked_select` and `ltldog_s_tracked_select_replan` sample three such plans
+# per start (every replan too) and keep the one whose execution, predicted by the point-mass model
+# with the walls, satisfies the formula. Their planning satisfaction reads the knots as every
+# row's does, and their rollouts are what they are for (docs/closed-loop.md).
 # The causes of the remaining gaps, in order of weight:
 # - **Scale.** The `laptop` profile trains a smaller U-Net (dim 32, mults 1-2-4) on stride-4
 #   plans, sampled at 64 of 256 diffusion steps, for a few thousand steps instead of 125k (docs/planner.md), so

@@ -222,9 +222,13 @@ def test_closed_loop_rows_plan_with_the_replan_sections_planner(tmp_path, monkey
     assert goal_knots(replanning_planner(run, "umaze")) == "lengths" and goal_knots(run.planner("umaze")) == "last"
     plain = Run(SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}))
     assert replanning_planner(plain, "umaze") is plain.planner("umaze")
-    rows = maze_trials(run, "umaze", ["ltldog_s_tracked", "ltldog_s_tracked_replan"], formula_sets=("train",),
-                       n_trials=1)
-    assert set(rows.method) == {"ltldog_s_tracked", "ltldog_s_tracked_replan"} and rows.rollout_sat.notna().all()
+    methods = ["ltldog_s_tracked", "ltldog_s_tracked_replan", "ltldog_s_tracked_select", "ltldog_s_tracked_select_replan"]
+    rows = maze_trials(run, "umaze", methods, formula_sets=("train",), n_trials=1)
+    assert set(rows.method) == set(methods) and rows.rollout_sat.notna().all()
+    cost = rows.groupby("method").evaluations.mean()
+    k = profile.posterior.candidates
+    assert k > 1 and cost["ltldog_s_tracked_select"] > 0.8 * k * cost["ltldog_s_tracked"]  # k candidates a start
+    assert cost["ltldog_s_tracked_select_replan"] > cost["ltldog_s_tracked_replan"]
 
 
 def test_a_planner_trained_on_padded_windows_replans_at_every_period(tmp_path, monkeypatch):

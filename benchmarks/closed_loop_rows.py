@@ -1,6 +1,6 @@
 """Table III's rows for named methods on one maze, through the table's own trial cache.
 
-    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--csv results/closed_loop_umaze_laptop.csv]
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--shard K N] [--csv results/closed_loop_umaze_laptop.csv]
 
 `ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
 noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
@@ -29,6 +29,8 @@ def main() -> None:
     ap.add_argument("--methods", nargs="+", default=["ltldog_s_tracked_walls", "ltldog_s_tracked_walls_replan"])
     ap.add_argument("--profile", default="laptop")
     ap.add_argument("--sets", nargs="+", default=None, help="formula sets (default both: train test)")
+    ap.add_argument("--shard", nargs=2, type=int, default=(0, 1), metavar=("K", "N"),
+                    help="plan formulas K, K + N, ... only (N processes side by side; cached per shard)")
     ap.add_argument("--csv", default=None, help="also write the rows in the tidy schema to this CSV")
     args = ap.parse_args()
     run = Run(get_profile(args.profile))
@@ -37,7 +39,7 @@ def main() -> None:
     tidy = []
     for method in args.methods:
         start = time.perf_counter()
-        tidy.append(table(maze_trials(run, args.maze, [method], formula_sets=args.sets)))
+        tidy.append(table(maze_trials(run, args.maze, [method], formula_sets=args.sets, shard=tuple(args.shard))))
         result = tidy[-1].set_index(["formulas", "metric"])["mean"]
         minutes = (time.perf_counter() - start) / 60
         for set_name in result.index.get_level_values(0).unique():

@@ -115,9 +115,10 @@ class PushTLearned:
 # ~ 8-12 per normalised unit of a target, against ~1 for the authors' 230-px circles, so their
 # scales (H16 1, H192 2) are about 0.1 and 0.2 here (the sweep on starts outside the test set:
 # docs/pusht-ltl.md). Keyed by (method, task).
-# H16's LTLDoG-S scale chosen on the tuning starts (docs/pusht-ltl.md; the authors' 1 at the true radii is 0.1)
+# LTLDoG-S's scales chosen on the tuning starts (docs/pusht-ltl.md; the authors' 1 and 2 at the true
+# radii are 0.1 and 0.2): H16 0.05, H192 0.05 (0.2 over-steers: 22% against 93% on 100 tuning episodes)
 POSTERIOR = {("ltldog_s", "h16"): PushTGuidance(scale=0.05, n_guide_steps=5),
-             ("ltldog_s", "h192"): PushTGuidance(scale=0.2, n_guide_steps=5),
+             ("ltldog_s", "h192"): PushTGuidance(scale=0.05, n_guide_steps=5),
              ("ltldog_s_authors", "h16"): PushTGuidance(scale=1.0, n_guide_steps=5, semantics="dtl", radius="authors"),
              ("ltldog_s_authors", "h192"): PushTGuidance(scale=2.0, n_guide_steps=5, semantics="dtl",
                                                          radius="authors")}

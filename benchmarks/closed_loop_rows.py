@@ -19,6 +19,7 @@ import torch
 from ltldog.experiments.ltl_table import maze_trials, table
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.run import Run
+from ltldog.integrity import verified_file
 
 METRICS = ("rollout_sat", "planning_sat", "goal_reached", "wall_cross", "reward", "evaluations")
 
@@ -46,10 +47,8 @@ def main() -> None:
             cells = " | ".join(f"{result[(set_name, m)]:.1f}" for m in METRICS)
             print(f"| {method} | {set_name} | {cells} | {minutes:.1f} |", flush=True)
     if args.csv:
-        out = Path(args.csv)
-        tmp = out.with_name(out.name + ".tmp")
-        pd.concat(tidy, ignore_index=True).to_csv(tmp, index=False)
-        tmp.replace(out)
+        with verified_file(Path(args.csv), record=False) as tmp:
+            pd.concat(tidy, ignore_index=True).to_csv(tmp, index=False)
 
 
 if __name__ == "__main__":

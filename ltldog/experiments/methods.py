@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from ..guidance import CBFGuide, PosteriorGuide, refine, square_barrier
-from ..ltl import Formula, check
+from ..ltl import Formula, check, evaluate
 from .configs import CBFConfig, LearnedGuidanceConfig
 from .planner import GuideFactory, Planner, RefinerFactory, Selection
 from .profiles import Profile
@@ -160,13 +160,12 @@ def execution_score(planner: Planner, formulas: Sequence[Formula]) -> Callable[[
     in (1, 2) where that trace satisfies its row's formula (exact LTLf), in (0, 1) where not;
     within each, increasing with the trace's soft formula value."""
     props = list(planner.maze.regions)
-    value = planner.formula_value(formulas, trace="tracked_walls")
 
     def score(x: torch.Tensor) -> np.ndarray:
-        with torch.no_grad():
-            labels = planner.maze.label(planner.trace(x, "tracked_walls")).cpu().numpy() > 0
-            soft = value(x).double().cpu().numpy()
-        return check(list(formulas), labels, props).astype(float) + 0.5 + np.arctan(soft) / np.pi
+        with torch.no_grad():  # one trace read both ways (formula_value's temperature)
+            margins = planner.maze.label(planner.trace(x, "tracked_walls"))
+            soft = evaluate(list(formulas), margins, props, temperature=1e-3).double().cpu().numpy()
+        return check(list(formulas), margins.cpu().numpy() > 0, props).astype(float) + 0.5 + np.arctan(soft) / np.pi
     return score
 
 

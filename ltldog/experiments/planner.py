@@ -216,7 +216,7 @@ class Planner:
                        init=None if init is None else init[rows], init_step=init_step)
             if refiner is not None:
                 x = refiner(rows)(x, cond)
-            if select is not None and k > 1:
+            if k > 1:
                 best = np.asarray(select.score(rows)(x)).reshape(len(index), k).argmax(1)
                 x = x.reshape(len(index), k, *x.shape[1:])[torch.arange(len(index)), torch.as_tensor(best)]
             out.append(self.world(x))

@@ -93,3 +93,55 @@ def test_the_posterior_variant_reads_the_actions_model_through_the_denoiser():
     plain = pusht_ltl.pusht_guidance("ltldog_r", smoke, "h16", formulas)
     assert "through_denoiser" not in str(as_data(plain))  # the earlier methods keep their keys
     assert "through_denoiser" in str(as_data(through))
+
+
+def test_selection_executes_the_candidate_its_score_rates_highest(tmp_path, monkeypatch):
+    from ltldog.experiments.pusht_policy import PlanSelection, ensure_policy
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    policy = ensure_policy(get_profile("smoke"), "h16", progress=False)
+    history = pusht.lowdim_obs(np.stack([pusht.initial_state(s, "ltl") for s in (100000, 100001)])[:, None].repeat(2, 1))
+    seen = {}
+
+    def leftmost(histories, plans):  # rate a plan by how far left its targets lie
+        seen["histories"] = histories
+        return -plans[..., 0].mean(axis=1)
+
+    candidates = policy.act(np.repeat(history, 3, axis=0), None, generator=torch.Generator().manual_seed(0))
+    chosen = PlanSelection(3, leftmost).act(policy, history, None, torch.Generator().manual_seed(0))
+    best = candidates.reshape(2, 3, *candidates.shape[1:])[:, :, :, 0].mean(axis=2).argmin(axis=1)
+    assert np.array_equal(chosen, candidates.reshape(2, 3, *candidates.shape[1:])[[0, 1], best])
+    assert np.array_equal(seen["histories"], np.repeat(history, 3, axis=0))  # rows of an episode adjacent
+    with pytest.raises(ValueError, match="candidates"):
+        PlanSelection(0, leftmost)
+    from ltldog.experiments import pusht_ltl  # the method end to end: its value model trained, an episode run
+
+    formulas = avoidance_formulas()
+    guidance = pusht_ltl.pusht_guidance("ltldog_r_actions_select", get_profile("smoke"), "h16", formulas)
+    trials = pusht_ltl.episode_trials(policy, formulas[:1], [100000], guidance=guidance)
+    assert len(trials["score"]) == 1 and trials["sat_exact"].dtype == bool
+
+
+def test_the_value_score_rates_plans_as_the_model_reads_them_at_t0():
+    from ltldog.experiments.pusht_ltl import SELECT_CANDIDATES, PushTSelected, pusht_guidance
+    from ltldog.data.windows import Normalizer
+
+    smoke, formulas = get_profile("smoke"), avoidance_formulas()
+    selected = pusht_guidance("ltldog_r_actions_select", smoke, "h16", formulas)
+    assert isinstance(selected, PushTSelected) and selected.candidates == SELECT_CANDIDATES
+    assert selected.guidance == pusht_guidance("ltldog_r_actions", smoke, "h16", formulas)
+    torch.manual_seed(0)
+    net = PolicyValueNet(action_dim=2, global_cond_dim=40, n_formula_features=len(pusht_value.vocabulary(
+        list(pusht_value.PROPS))), down_dims=(8, 16), step_embed_dim=8, hidden=16)
+    model = pusht_value.PushTValueModel(net, 20)
+    normalizer = Normalizer.fit(np.random.default_rng(0).uniform(0, 512, (50, 22)),
+                                {"observation": slice(0, 20), "action": slice(20, 22)})
+    histories = np.random.default_rng(2).uniform(0, 512, (4, 2, 20))
+    plans = np.random.default_rng(3).uniform(0, 512, (4, 16, 2))
+    rows = [formulas[0], formulas[0], formulas[5], formulas[5]]
+    got = pusht_value.value_score(model, normalizer, rows)(histories, plans)
+    x = torch.tensor(normalizer["action"].normalize(plans), dtype=torch.float32)
+    obs = torch.tensor(normalizer["observation"].normalize(histories), dtype=torch.float32).reshape(4, -1)
+    with torch.no_grad():
+        want = net(x, torch.zeros(4, dtype=torch.long), obs, net.formula(model.graphs(rows)))
+    assert got.shape == (4,) and np.allclose(got, want.numpy(), atol=1e-6)

@@ -31,9 +31,10 @@ from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, eval
 from ..paths import artifacts
 from . import seeds
 from .configs import LearnedGuidanceConfig, config_hash
-from .pusht_policy import DiffusionPolicy, run_episodes
+from .pusht_policy import DiffusionPolicy, PlanSelection, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
-from .pusht_value import PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec, regressor_guide
+from .pusht_value import (PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec,
+                          regressor_guide, value_score)
 from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -133,8 +134,12 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
 # depth; H16 keeps its 8-action receding horizon and adds progression
 REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
+# the project's selection: LTLDoG-R planning this many candidates per episode, its value model picking
+# (fixed beforehand as Maze2d's `posterior.candidates`, the most that keeps the cost within 5x)
+SELECT_CANDIDATES = 3
+SELECT_METHODS = ("ltldog_r_select", "ltldog_r_actions_select")
 OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
-                     "ltldog_r_posterior")
+                     "ltldog_r_posterior") + SELECT_METHODS
 REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
 
@@ -146,7 +151,15 @@ class PushTClosedLoop:
     replan: PushTReplan
 
 
-Guidance = PushTGuidance | PushTLearned | PushTClosedLoop | None  # what a method guides with (None: unguided)
+@dataclass(frozen=True)
+class PushTSelected:
+    """LTLDoG-R planning `candidates` action sequences per episode (one batch) and executing the
+    one its own value model rates highest at t = 0 (`ltldog_r_select`, `ltldog_r_actions_select`)."""
+    guidance: PushTLearned
+    candidates: int = SELECT_CANDIDATES
+
+
+Guidance = PushTGuidance | PushTLearned | PushTClosedLoop | PushTSelected | None  # (None: unguided)
 
 
 def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
@@ -157,6 +170,8 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
         raise ValueError(f"unknown PushT method {method!r}; known: {list(PUSHT_METHODS)}")
     if method == "diffusion_policy":
         return None
+    if method in SELECT_METHODS:
+        return PushTSelected(pusht_guidance(method.removesuffix("_select"), profile, task_name, training_formulas, seed))
     if method in REPLAN_METHODS:
         return PushTClosedLoop(pusht_guidance(method.removesuffix("_replan"), profile, task_name, training_formulas, seed),
                                REPLAN[task_name])
@@ -175,8 +190,12 @@ def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearne
     if isinstance(guidance, PushTGuidance):
         return lambda formulas, window=slice(None): posterior_guide(policy, formulas, guidance, window)
     model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
+    return lambda formulas, window=slice(None): _learned_guide(model, formulas, guidance)
+
+
+def _learned_guide(model, formulas: Sequence[Formula], guidance: PushTLearned):
     make = posterior_regressor_guide if guidance.through_denoiser else regressor_guide
-    return lambda formulas, window=slice(None): make(model, formulas, guidance.guide)
+    return make(model, formulas, guidance.guide)
 
 
 def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,
@@ -209,12 +228,25 @@ def guided_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seeds:
     if isinstance(guidance, PushTClosedLoop):
         run = progressed_episodes(policy, seeds, formulas, guide_factory(policy, guidance.guidance, progress=progress),
                                   guidance.replan, seed=seed, progress_bar=progress)
+    elif isinstance(guidance, PushTSelected):
+        run = selected_episodes(policy, formulas, seeds, guidance, seed=seed, progress=progress)
     else:
         guide = method_guide(policy, formulas, guidance, progress=progress)
         run = run_episodes(policy, seeds, seed=seed, guide=None if guide is None else (lambda k: guide),
                            progress=progress)
     sat = verdicts(run["states"], formulas)
     return {**run, "sat_exact": sat["exact"], "sat_dtl": sat["dtl"]}
+
+
+def selected_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seeds: Sequence[int],
+                      selected: PushTSelected, *, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
+    """`run_episodes` whose every replan plans `selected.candidates` rows per episode under the
+    learned guide and executes the one the guide's value model rates highest."""
+    model = ensure_pusht_value(selected.guidance.value, progress=progress).to(policy.device)
+    rows = [f for f in formulas for _ in range(selected.candidates)]
+    guide = _learned_guide(model, rows, selected.guidance)
+    select = PlanSelection(selected.candidates, value_score(model, policy.normalizer, rows))
+    return run_episodes(policy, seeds, seed=seed, guide=lambda k: guide, select=select, progress=progress)
 
 
 def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
@@ -365,7 +397,8 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
 
 
 __all__ = ["N_TRAIN_TEMPORAL", "OPEN_LOOP_METHODS", "POSTERIOR", "PROPS", "PUSHT_METHODS", "REPLAN", "REPLAN_METHODS",
-           "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned", "TRIAL_SETS", "TrialSet",
+           "SELECT_CANDIDATES", "SELECT_METHODS", "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned",
+           "PushTSelected", "selected_episodes", "TRIAL_SETS", "TrialSet",
            "authors_margins", "avoidance_formulas", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
            "trial_columns", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
            "temporal_formulas", "verdicts"]

@@ -178,11 +178,35 @@ def reward(states: np.ndarray) -> np.ndarray:
     return np.clip(pusht.coverage(pusht.block_pose(states)) / pusht.SUCCESS_COVERAGE, 0.0, 1.0)
 
 
+@dataclass(frozen=True)
+class PlanSelection:
+    """Plan `candidates` action sequences per episode in one batch (rows of an episode adjacent)
+    and execute the one `score(histories, plans)` rates highest ((m, n_obs, 20) and (m, horizon, 2)
+    pixels -> (m,)); the replan's guide then plans for `candidates` rows per episode."""
+    candidates: int
+    score: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+    def __post_init__(self) -> None:
+        if self.candidates < 1:
+            raise ValueError(f"PlanSelection: candidates must be >= 1, got {self.candidates}")
+
+    def act(self, policy: DiffusionPolicy, history: np.ndarray, guide: Guide | None,
+            generator: torch.Generator) -> np.ndarray:
+        """Each episode's best-scored of its candidates (n, horizon, 2)."""
+        k, n = self.candidates, len(history)
+        histories = np.repeat(history, k, axis=0)
+        plans = policy.act(histories, guide, generator=generator)
+        best = np.asarray(self.score(histories, plans)).reshape(n, k).argmax(axis=1)
+        return plans.reshape(n, k, *plans.shape[1:])[np.arange(n), best]
+
+
 def run_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0,
-                 guide: Callable[[int], Guide | None] | None = None, progress: bool = False) -> dict[str, np.ndarray]:
+                 guide: Callable[[int], Guide | None] | None = None, progress: bool = False,
+                 select: PlanSelection | None = None) -> dict[str, np.ndarray]:
     """Every episode of `seeds` stepped together; {"score", "success", "states" (n, T + 1, 5),
     "actions" (n, T, 2), "seconds_sampling" (per episode)}. `guide(replan)` gives each
-    replan's guide. Deterministic for a `seed`."""
+    replan's guide; `select` plans several candidates per replan and executes the best.
+    Deterministic for a `seed`."""
     task = policy.task
     world = BatchWorld(len(seeds))
     world.load(start_snapshots(seeds))
@@ -194,7 +218,9 @@ def run_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0
         recent = np.concatenate([np.repeat(recent[:1], task.n_obs_steps - len(recent), 0), recent])
         history = pusht.lowdim_obs(recent.transpose(1, 0, 2))  # (n, n_obs, 20)
         tic = time.perf_counter()
-        plan = policy.act(history, None if guide is None else guide(k), generator=gen)
+        step_guide = None if guide is None else guide(k)
+        plan = (policy.act(history, step_guide, generator=gen) if select is None
+                else select.act(policy, history, step_guide, gen))
         sampling += time.perf_counter() - tic
         first = task.n_obs_steps - 1
         for target in plan[:, first:first + task.executed].transpose(1, 0, 2):
@@ -233,5 +259,5 @@ def cached_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int 
             return {k: z[k] for k in EPISODE_KEYS}
 
 
-__all__ = ["H16", "H192", "PUSHT_FIELDS", "TASKS", "DiffusionPolicy", "PushTTask", "build_policy_diffusion",
+__all__ = ["H16", "H192", "PUSHT_FIELDS", "TASKS", "DiffusionPolicy", "PlanSelection", "PushTTask", "build_policy_diffusion",
            "cached_episodes", "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]

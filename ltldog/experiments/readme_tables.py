@@ -29,6 +29,8 @@ MAZES = {"umaze": "U-Maze", "medium": "Medium", "large": "Large"}
 SETS = {"train": "training", "test": "held out"}
 PUSHT_NAMES = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_authors": "LTLDoG-S, the authors' guide",
                "ltldog_r_actions": "LTLDoG-R, targets over the actions (ours)",
+               "ltldog_r_actions_select": "the same, best of 3 by its value (ours)",
+               "ltldog_r_select": "LTLDoG-R, best of 3 by its value (ours)",
                "ltldog_s_replan": "LTLDoG-S closed loop (ours)", "ltldog_r_replan": "LTLDoG-R closed loop (ours)"}
 
 

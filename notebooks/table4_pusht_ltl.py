@@ -84,20 +84,22 @@ shown
 # ## Satisfaction per formula
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.2), gridspec_kw={"width_ratios": [5, 1]}, sharey=True)
-width = 0.8 / len(methods)
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [5, 1]}, sharey=True)
+colours = {m: f"C{k}" for k, m in enumerate(methods)}
 for ax, (name, trial) in zip(axes, sets.items()):
     formulas = trial.formulas
-    for k, m in enumerate(methods):
-        if (m, name) not in trials:
-            continue
-        t = trials[m, name]
-        per_formula = 100 * t.groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))
-        ax.bar(np.arange(len(formulas)) + (k - (len(methods) - 1) / 2) * width, per_formula, width, label=m)
+    shown_here = [m for m in methods if (m, name) in trials]  # bars side by side, only the columns run
+    width = 0.8 / len(shown_here)
+    for k, m in enumerate(shown_here):
+        per_formula = 100 * trials[m, name].groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))
+        ax.bar(np.arange(len(formulas)) + (k - (len(shown_here) - 1) / 2) * width, per_formula, width,
+               color=colours[m], label=m)
     ax.set_title(f"{name} formulas ({len(formulas)})")
     ax.set_xlabel("formula")
+    ax.set_xticks(range(0, len(formulas), 5 if len(formulas) > 10 else 1))
 axes[0].set_ylabel("satisfaction % (exact)")
 axes[0].set_ylim(0, 100)
-axes[0].legend(fontsize=8, ncol=len(methods))
-fig.tight_layout()
+handles = {label: h for ax in axes for h, label in zip(*ax.get_legend_handles_labels())}
+fig.legend(handles.values(), handles.keys(), fontsize=8, ncol=len(handles), loc="lower center")
+fig.tight_layout(rect=(0, 0.08, 1, 1))
 save_figure(fig, f"table4_pusht_ltl_{profile}")

@@ -89,7 +89,7 @@ colours = {m: f"C{k}" for k, m in enumerate(methods)}
 for ax, (name, trial) in zip(axes, sets.items()):
     formulas = trial.formulas
     shown_here = [m for m in methods if (m, name) in trials]  # bars side by side, only the columns run
-    width = 0.8 / len(shown_here)
+    width = 0.8 / max(len(shown_here), 1)
     for k, m in enumerate(shown_here):
         per_formula = 100 * trials[m, name].groupby("formula")["sat_exact"].mean().reindex(range(len(formulas)))
         ax.bar(np.arange(len(formulas)) + (k - (len(shown_here) - 1) / 2) * width, per_formula, width,

@@ -125,6 +125,8 @@ def test_selection_executes_the_candidate_its_score_rates_highest(tmp_path, monk
 def test_the_value_score_rates_plans_as_the_model_reads_them_at_t0():
     from ltldog.experiments.pusht_ltl import SELECT_CANDIDATES, PushTSelected, pusht_guidance
     from ltldog.data.windows import Normalizer
+    from ltldog.experiments.pusht_policy import H16, DiffusionPolicy
+    from ltldog.models.diffusion import GaussianDiffusion
 
     smoke, formulas = get_profile("smoke"), avoidance_formulas()
     selected = pusht_guidance("ltldog_r_actions_select", smoke, "h16", formulas)
@@ -139,7 +141,9 @@ def test_the_value_score_rates_plans_as_the_model_reads_them_at_t0():
     histories = np.random.default_rng(2).uniform(0, 512, (4, 2, 20))
     plans = np.random.default_rng(3).uniform(0, 512, (4, 16, 2))
     rows = [formulas[0], formulas[0], formulas[5], formulas[5]]
-    got = pusht_value.value_score(model, normalizer, rows)(histories, plans)
+    policy = DiffusionPolicy(GaussianDiffusion(net, knots=16, observation_dim=0, action_dim=2, n_diffusion_steps=20,
+                                               prediction="epsilon"), normalizer, H16)  # only its normaliser is read
+    got = pusht_value.value_score(model, policy, rows)(histories, plans)
     x = torch.tensor(normalizer["action"].normalize(plans), dtype=torch.float32)
     obs = torch.tensor(normalizer["observation"].normalize(histories), dtype=torch.float32).reshape(4, -1)
     with torch.no_grad():

@@ -245,7 +245,7 @@ def selected_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seed
     model = ensure_pusht_value(selected.guidance.value, progress=progress).to(policy.device)
     rows = [f for f in formulas for _ in range(selected.candidates)]
     guide = _learned_guide(model, rows, selected.guidance)
-    select = PlanSelection(selected.candidates, value_score(model, policy.normalizer, rows))
+    select = PlanSelection(selected.candidates, value_score(model, policy, rows))
     return run_episodes(policy, seeds, seed=seed, guide=lambda k: guide, select=select, progress=progress)
 
 

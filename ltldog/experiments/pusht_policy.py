@@ -79,14 +79,19 @@ class DiffusionPolicy:
     def __post_init__(self) -> None:
         self.diffusion = self.diffusion.to(self.device).eval()
 
+    def condition(self, history: np.ndarray) -> torch.Tensor:
+        """The network's observation condition (B, n_obs_steps * 20) of histories (B, n_obs_steps, 20)."""
+        obs = torch.tensor(self.normalizer["observation"].normalize(np.asarray(history, dtype=float)),
+                           dtype=torch.float32)
+        return obs.reshape(len(history), -1).to(self.device)
+
     def act(self, history: np.ndarray, guide: Guide | None = None, *, generator: torch.Generator,
             init: np.ndarray | None = None, init_step: int | None = None) -> np.ndarray:
         """Action sequences (B, horizon, 2) in pixels for observation histories (B, n_obs_steps, 20);
         a warm start from action sequences `init` (B, horizon, 2) in pixels re-noised to
         diffusion step `init_step` (`guidance.sample`)."""
-        obs, action = self.normalizer["observation"], self.normalizer["action"]
-        condition = torch.tensor(obs.normalize(np.asarray(history, dtype=float)), dtype=torch.float32)
-        condition = condition.reshape(len(history), -1).to(self.device)
+        action = self.normalizer["action"]
+        condition = self.condition(history)
         start = None if init is None else torch.tensor(action.normalize(np.asarray(init, dtype=float)),
                                                        dtype=torch.float32)
         x = sample(self.diffusion.bound(condition), {}, guide, sampling_steps=self.sampling_steps,

@@ -21,7 +21,6 @@ from torch.nn import functional as F
 from .. import __version__
 from ..data.pusht import demo_path, load_demos
 from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PolicyWindows
-from ..data.windows import Normalizer
 from ..envs import pusht
 from ..guidance import Guide, PosteriorGuide, RegressorGuide
 from ..integrity import digest, usable, verified_file
@@ -222,18 +221,18 @@ def posterior_regressor_guide(model: PushTValueModel, formulas: Sequence[Formula
     return PolicyPosteriorValueGuide(model, _embeddings(model, formulas), settings)
 
 
-def value_score(model: PushTValueModel, normalizer: Normalizer, formulas: Sequence[Formula]):
+def value_score(model: PushTValueModel, policy, formulas: Sequence[Formula]):
     """`PlanSelection.score` by the value model read at t = 0: row b's plan (pixels) rated for
-    `formulas[b]` under its observation history (raw), both normalised as the policy's."""
+    `formulas[b]` under its observation history, both normalised as `policy` (a DiffusionPolicy)
+    normalises them."""
     embedding = _embeddings(model, formulas)
 
     def score(histories: np.ndarray, plans: np.ndarray) -> np.ndarray:
-        obs = torch.tensor(normalizer["observation"].normalize(histories), dtype=torch.float32)
-        x = torch.tensor(normalizer["action"].normalize(plans), dtype=torch.float32)
-        clean = torch.zeros(len(x), dtype=torch.long)
-        device = embedding.device
+        x = torch.tensor(policy.normalizer["action"].normalize(np.asarray(plans, dtype=float)),
+                         dtype=torch.float32).to(embedding.device)
+        clean = torch.zeros(len(x), dtype=torch.long, device=embedding.device)
         with torch.no_grad():
-            value = model.net(x.to(device), clean.to(device), obs.reshape(len(obs), -1).to(device), embedding)
+            value = model.net(x, clean, policy.condition(histories).to(embedding.device), embedding)
         return value.cpu().numpy()
 
     return score

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from ltldog.guidance import PosteriorGuide, sample, timesteps
+from ltldog.guidance import PosteriorGuide, best_of, sample, timesteps
 from ltldog.models.diffusion import GaussianDiffusion, apply_conditioning
 from ltldog.models.temporal import TemporalUnet
 
@@ -244,3 +244,14 @@ def test_map_features_read_the_walls_around_a_position():
         expected = padded[cell[0]:cell[0] + 3, cell[1]:cell[1] + 3].ravel()
         assert out[:9].numpy().astype(bool).tolist() == expected.tolist(), cell
         torch.testing.assert_close(out[9:], torch.zeros(2), atol=1e-5, rtol=0)
+
+
+def test_best_of_keeps_each_groups_highest_scored_row():
+    samples = np.arange(12).reshape(6, 2)  # two groups of three adjacent rows
+    scores = [0.1, 0.9, 0.2, 0.5, 0.5, -1.0]
+    np.testing.assert_array_equal(best_of(samples, scores, 3), samples[[1, 3]])  # a tie keeps the first
+    picked = best_of(torch.as_tensor(samples), np.asarray(scores), 3)
+    assert isinstance(picked, torch.Tensor) and picked.tolist() == samples[[1, 3]].tolist()
+    np.testing.assert_array_equal(best_of(samples, scores, 1), samples)
+    with pytest.raises(ValueError, match="groups of 4"):
+        best_of(samples, scores, 4)

@@ -23,7 +23,7 @@ from ..data.windows import ACTION_DIM, OBS_DIM, TRANSITION_DIM, Normalizer, Wind
 from ..envs import maze2d
 from ..envs.control import WallBounds, c1_tracked, point_mass_model
 from ..envs.maze2d import Maze
-from ..guidance import Guide, sample
+from ..guidance import Guide, best_of, sample
 from ..integrity import usable, verified_file
 from ..ltl import Formula, evaluate
 from ..models.diffusion import Cond, GaussianDiffusion
@@ -217,8 +217,7 @@ class Planner:
             if refiner is not None:
                 x = refiner(rows)(x, cond)
             if k > 1:
-                best = np.asarray(select.score(rows)(x)).reshape(len(index), k).argmax(1)
-                x = x.reshape(len(index), k, *x.shape[1:])[torch.arange(len(index)), torch.as_tensor(best)]
+                x = best_of(x, select.score(rows)(x), k)
             out.append(self.world(x))
         return np.concatenate(out)
 

@@ -30,7 +30,7 @@ from ..data.pusht_windows import ACTION_DIM, OBS_DIM, PUSHT_FIELDS, PolicyWindow
 from ..data.windows import Normalizer
 from ..envs import pusht
 from ..envs.pusht_batch import BatchWorld
-from ..guidance import Guide, sample
+from ..guidance import Guide, best_of, sample
 from ..integrity import digest, usable, verified_file
 from ..models.conditional_unet import ConditionalUnet1D
 from ..models.diffusion import GaussianDiffusion
@@ -198,11 +198,10 @@ class PlanSelection:
     def act(self, policy: DiffusionPolicy, history: np.ndarray, guide: Guide | None,
             generator: torch.Generator) -> np.ndarray:
         """Each episode's best-scored of its candidates (n, horizon, 2)."""
-        k, n = self.candidates, len(history)
+        k = self.candidates
         histories = np.repeat(history, k, axis=0)
         plans = policy.act(histories, guide, generator=generator)
-        best = np.asarray(self.score(histories, plans)).reshape(n, k).argmax(axis=1)
-        return plans.reshape(n, k, *plans.shape[1:])[np.arange(n), best]
+        return best_of(plans, self.score(histories, plans), k)
 
 
 def run_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int = 0,

@@ -10,6 +10,7 @@ SafeDiffuser differ only in the guide object.
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -74,3 +75,13 @@ def sample(diffusion: GaussianDiffusion, cond: Cond, guide: Guide | None = None,
             x_s = guide.after_step(diffusion, x, x_s, t, s, cond).detach()
         x = x_s
     return x
+
+
+def best_of(samples, scores, k: int):
+    """Each group's highest-scored sample: `samples` (n * k, ...), a numpy array or tensor whose
+    groups of `k` rows are adjacent, `scores` (n * k,) -> (n, ...); ties keep the first."""
+    scores = np.asarray(scores).reshape(-1)
+    if k < 1 or len(samples) % k or len(scores) != len(samples):
+        raise ValueError(f"best_of: {len(samples)} samples and {len(scores)} scores do not form groups of {k}")
+    rows = scores.reshape(-1, k).argmax(axis=1) + k * np.arange(len(scores) // k)
+    return samples[torch.as_tensor(rows)] if isinstance(samples, torch.Tensor) else samples[rows]

@@ -4,6 +4,7 @@ starts outside the test set.
     python benchmarks/pusht_guidance.py [--method ltldog_s] [--scales 0.02 0.05 0.1 0.2]
         [--steps 5] [--starts 10] [--first-seed 200000] [--profile laptop]
         [--task h16|h192] [--every 1] [--held-out] [--replan 48:0.5 96:0.5] [--unguided]
+        [--margins 0 0.5]
 
 The profile's policy for `--task` (H16: the 10 avoidance formulas; H192: every `--every`-th of
 the 30 training Until formulas) plans each formula from `--starts` starts drawn as the test
@@ -15,7 +16,8 @@ starts. One markdown row per setting: satisfaction of the executed
 agent positions (exact, the authors' reading), the score, sampling seconds and denoiser rows
 per episode. `--replan PERIOD:DEPTH` adds, per scale, the closed loop with formula progression
 (`pusht_replan`: a replan every PERIOD actions, warm-started at DEPTH of the diffusion steps).
-LTLDoG-R's value model is the one the tables use (trained through the cache).
+LTLDoG-R's value model is the one the tables use (trained through the cache); `--margins`
+(LTLDoG-R) guides each plan until its predicted value exceeds each margin (0: the paper's).
 """
 from __future__ import annotations
 
@@ -34,13 +36,15 @@ from ltldog.experiments.pusht_replan import PushTReplan
 from ltldog.experiments.replan import EvaluationCounter
 
 
-def scaled(base, scale: float, steps: int):
-    """`base` guidance at another scale and number of repeats."""
+def scaled(base, scale: float, steps: int, margin: float = 0.0):
+    """`base` guidance at another scale, number of repeats and (LTLDoG-R) stopping margin."""
     if isinstance(base, PushTGuidance):
+        if margin:
+            raise SystemExit("--margins applies to LTLDoG-R's learned guide, not to LTLDoG-S")
         return dataclasses.replace(base, scale=scale, n_guide_steps=steps)
     if isinstance(base, PushTSelected):
-        return dataclasses.replace(base, guidance=scaled(base.guidance, scale, steps))
-    return PushTLearned(base.value, dataclasses.replace(base.guide, scale=scale, n_guide_steps=steps))
+        return dataclasses.replace(base, guidance=scaled(base.guidance, scale, steps, margin))
+    return PushTLearned(base.value, dataclasses.replace(base.guide, scale=scale, n_guide_steps=steps, margin=margin))
 
 
 def replan_config(text: str) -> PushTReplan:
@@ -62,6 +66,7 @@ def main() -> None:
     ap.add_argument("--replan", type=replan_config, nargs="*", default=[], metavar="PERIOD:DEPTH")
     ap.add_argument("--no-open-loop", action="store_true", help="only the --replan rows")
     ap.add_argument("--unguided", action="store_true", help="also a row for the unguided policy")
+    ap.add_argument("--margins", type=float, nargs="+", default=[0.0], help="LTLDoG-R: guide until value > margin")
     args = ap.parse_args()
     if args.held_out and args.task != "h192":
         ap.error("--held-out is Table IV's held-out set: it needs --task h192")
@@ -73,20 +78,21 @@ def main() -> None:
     base = pusht_guidance(args.method, profile, args.task, training)
     print(f"{args.method} on {args.task}: {len(formulas)} formulas x {len(starts)} starts from seed {args.first_seed}, "
           f"{torch.get_num_threads()} torch threads\n")
-    print("| method | scale | repeats | replan (period : depth) | satisfaction % (exact) | satisfaction % (authors' "
-          "reading) | score | sampling s / episode | denoiser rows / episode |\n|---|---|---|---|---|---|---|---|---|")
-    settings = [("diffusion_policy", None, None)] if args.unguided else []
+    print("| method | scale | repeats | margin | replan (period : depth) | satisfaction % (exact) | satisfaction % "
+          "(authors' reading) | score | sampling s / episode | denoiser rows / episode |\n|---|---|---|---|---|---|---|---|---|---|")
+    settings = [("diffusion_policy", None, None, None)] if args.unguided else []
     for scale in args.scales:
-        guidance = scaled(base, scale, args.steps)
-        settings += [] if args.no_open_loop else [(args.method, scale, guidance)]
-        settings += [(f"{args.method}_replan", scale, PushTClosedLoop(guidance, r)) for r in args.replan]
-    for name, scale, guidance in settings:
+        for margin in args.margins:
+            guidance = scaled(base, scale, args.steps, margin)
+            settings += [] if args.no_open_loop else [(args.method, scale, margin, guidance)]
+            settings += [(f"{args.method}_replan", scale, margin, PushTClosedLoop(guidance, r)) for r in args.replan]
+    for name, scale, margin, guidance in settings:
         counter = EvaluationCounter(policy)
         trials = episode_trials(policy, formulas, starts, guidance=guidance)
         counter.close()
         cells = [over_starts(trials, k) for k in ("sat_exact", "sat_dtl", "score")]
         schedule = f"{guidance.replan.period} : {guidance.replan.warm_depth}" if isinstance(guidance, PushTClosedLoop) else "-"
-        print(f"| {name} | {scale or '-'} | {args.steps if guidance else '-'} | {schedule} | "
+        print(f"| {name} | {scale or '-'} | {args.steps if guidance else '-'} | {'-' if margin is None else margin} | {schedule} | "
               f"{100 * cells[0][0]:.1f} +- {100 * cells[0][1]:.1f} | {100 * cells[1][0]:.1f} | "
               f"{cells[2][0]:.3f} +- {cells[2][1]:.3f} | {np.mean(trials['seconds_sampling']):.2f} | "
               f"{counter.rows / len(trials['score']):.0f} |", flush=True)

@@ -159,9 +159,10 @@ def test_regressor_and_classifier_guides_raise_the_value_before_each_step():
         assert torch.equal(guided[:, 0, 2:], cond[0]) and torch.equal(guided[:, 15, 2:], cond[15])
 
 
-def test_regressor_guide_on_active_rows_matches_the_full_batch_loop():
-    """Dropping rows once predicted positive is exact: the authors' loop (every row in every
-    pass, inactive rows masked) gives the same x_t."""
+@pytest.mark.parametrize("margin", [0.0, 0.3])
+def test_regressor_guide_on_active_rows_matches_the_full_batch_loop(margin):
+    """Dropping rows once predicted above the margin is exact: the authors' loop (every row in
+    every pass, inactive rows masked; margin 0) gives the same x_t."""
     from ltldog.guidance import RegressorGuide
     from ltldog.models.diffusion import apply_conditioning
 
@@ -170,19 +171,24 @@ def test_regressor_guide_on_active_rows_matches_the_full_batch_loop():
     value = lambda x, t, rows: (x * weight).sum((1, 2)) * 0.1 + t * 0.01 - 0.2  # noqa: E731
     cond = {0: torch.randn(12, 4), 15: torch.randn(12, 4)}
     x_t = apply_conditioning(torch.randn(12, 16, 6, generator=torch.Generator().manual_seed(1)), cond, 2)
-    guide = RegressorGuide(value, scale=0.05, n_guide_steps=6, t_stopgrad=0)
+    guide = RegressorGuide(value, scale=0.05, n_guide_steps=6, t_stopgrad=0, margin=margin)
     fast = guide.before_step(d, x_t, 5, cond)
     full = x_t.clone()
     for _ in range(6):
         x = full.detach().requires_grad_(True)
         prediction = value(x, torch.full((12,), 5), torch.arange(12))
         (grad,) = torch.autograd.grad(prediction.sum(), x)
-        active = prediction.detach() <= 0
+        active = prediction.detach() <= margin
         if not active.any():
             break
         full = apply_conditioning(full + 0.05 * grad * active[:, None, None], cond, 2)
     torch.testing.assert_close(fast, full)
     assert not torch.equal(fast, x_t)
+    if margin:  # a margin keeps guiding rows the paper's rule has stopped: the values end higher
+        plain = RegressorGuide(value, scale=0.05, n_guide_steps=6, t_stopgrad=0).before_step(d, x_t, 5, cond)
+        steps = torch.full((12,), 5)
+        assert (value(fast, steps, None) >= value(plain, steps, None) - 1e-6).all()
+        assert (value(fast, steps, None) > value(plain, steps, None) + 1e-6).any()
 
 
 def test_posterior_guide_treats_batch_elements_independently():
@@ -255,3 +261,9 @@ def test_best_of_keeps_each_groups_highest_scored_row():
     np.testing.assert_array_equal(best_of(samples, scores, 1), samples)
     with pytest.raises(ValueError, match="groups of 4"):
         best_of(samples, scores, 4)
+
+
+def test_a_learned_guides_margin_keys_trials_only_when_set():
+    from ltldog.experiments.configs import LearnedGuidanceConfig, as_data
+    assert "margin" not in as_data(LearnedGuidanceConfig())  # the default keeps every existing trial's key
+    assert as_data(LearnedGuidanceConfig(margin=0.2))["margin"] == 0.2

@@ -146,10 +146,13 @@ class PolicyConfig:
 
 @dataclass(frozen=True)
 class LearnedGuidanceConfig:
-    """LTLDoG-R and classifier guidance (the authors: scale 50, 10 repeats, t_stopgrad 2)."""
+    """LTLDoG-R and classifier guidance (the authors: scale 50, 10 repeats, t_stopgrad 2, and
+    guiding a row until its predicted value is positive; `margin` > 0, the project's option:
+    until it exceeds the margin)."""
     scale: float = 50.0
     n_guide_steps: int = 10
     t_stopgrad: int = 2
+    margin: float = field(default=0.0, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)

@@ -178,7 +178,7 @@ class PolicyRegressorGuide(Guide):
         observations = diffusion.model.condition
         value = lambda x, steps, rows: self.model.net(x, steps, observations[rows], self.embedding[rows])  # noqa: E731
         inner = RegressorGuide(value, scale=self.settings.scale, n_guide_steps=self.settings.n_guide_steps,
-                               t_stopgrad=self.settings.t_stopgrad)
+                               t_stopgrad=self.settings.t_stopgrad, margin=self.settings.margin)
         return inner.before_step(diffusion, x_t, t, cond)
 
 
@@ -205,7 +205,7 @@ class PolicyPosteriorValueGuide(Guide):
             return self.model.net(x0, clean, observations[rows], self.embedding[rows])
 
         inner = PosteriorGuide(value, scale=self.settings.scale, n_guide_steps=self.settings.n_guide_steps,
-                               t_stopgrad=self.settings.t_stopgrad)
+                               t_stopgrad=self.settings.t_stopgrad, margin=self.settings.margin)
         return inner.after_step(diffusion, x_t, x_s, t, s, cond)
 
 

@@ -348,6 +348,6 @@ def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], setting
 
     def make(index: np.ndarray):
         return cls(noisy_value_fn(model, [formulas[i] for i in index], props), scale=settings.scale,
-                   n_guide_steps=settings.n_guide_steps, t_stopgrad=settings.t_stopgrad)
+                   n_guide_steps=settings.n_guide_steps, t_stopgrad=settings.t_stopgrad, margin=settings.margin)
 
     return make

@@ -2,7 +2,7 @@
 value of the *noisy* trajectory, before each denoising step.
 
 Up to `n_guide_steps` times at step t: predict the value of x_t, stop for the elements whose
-prediction is positive, otherwise move x_t by `scale` times the gradient of the prediction
+prediction exceeds `margin` (0, the paper's: positive), otherwise move x_t by `scale` times the gradient of the prediction
 with respect to x_t (not through the denoiser) and re-apply the conditioning; no guidance
 below `t_stopgrad`. The authors' settings: 10 steps, scale 50, t_stopgrad 2
 (clear-nus/ltldog maze2d/diffuser/guides/functions.py::n_step_guided_p_sample).
@@ -30,14 +30,15 @@ class RegressorGuide(Guide):
     scale: float = 50.0
     n_guide_steps: int = 10
     t_stopgrad: int = 2
+    margin: float = 0.0
 
     def objective(self, prediction: torch.Tensor) -> torch.Tensor:
         return prediction
 
     def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int,
                     cond: Cond) -> torch.Tensor:
-        """Work only on the rows still predicted unsatisfied: a row whose prediction turned
-        positive is never moved again, so dropping it from later passes changes nothing."""
+        """Work only on the rows still predicted unsatisfied: a row whose prediction rose
+        above the margin is never moved again, so dropping it from later passes changes nothing."""
         if t < self.t_stopgrad:
             return x_t
         rows = torch.arange(x_t.shape[0], device=x_t.device)
@@ -49,7 +50,7 @@ class RegressorGuide(Guide):
                 x = x_t[rows].detach().requires_grad_(True)
                 prediction = self.value_fn(x, steps, rows)
                 (grad,) = torch.autograd.grad(self.objective(prediction).sum(), x)
-            active = (prediction <= 0).detach()
+            active = (prediction <= self.margin).detach()
             if not active.any():
                 break
             rows, grad = rows[active], grad[active]

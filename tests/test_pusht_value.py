@@ -1,5 +1,7 @@
 """LTLDoG-R on PushT: the value net's shapes and conditioning, targets from the windows' agent
 positions, training through the cache, and a guide that runs inside the policy's replans."""
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -93,6 +95,19 @@ def test_the_posterior_variant_reads_the_actions_model_through_the_denoiser():
     plain = pusht_ltl.pusht_guidance("ltldog_r", smoke, "h16", formulas)
     assert "through_denoiser" not in str(as_data(plain))  # the earlier methods keep their keys
     assert "through_denoiser" in str(as_data(through))
+
+
+def test_the_margin_variant_is_ltldog_r_guiding_to_a_margin():
+    from ltldog.experiments import pusht_ltl
+
+    smoke, (formulas, _) = get_profile("smoke"), pusht_ltl.temporal_formulas()
+    margin = pusht_ltl.pusht_guidance("ltldog_r_margin", smoke, "h192", formulas)
+    plain = pusht_ltl.pusht_guidance("ltldog_r", smoke, "h192", formulas)
+    assert margin.value == plain.value  # the same value model (targets over the executed positions)
+    assert margin.guide.margin > 0 and plain.guide.margin == 0
+    assert margin.guide == dataclasses.replace(plain.guide, margin=margin.guide.margin)
+    with pytest.raises(ValueError, match="no settings for PushT task 'h16'"):
+        pusht_ltl.pusht_guidance("ltldog_r_margin", smoke, "h16", avoidance_formulas())
 
 
 def test_selection_executes_the_candidate_its_score_rates_highest(tmp_path, monkeypatch):

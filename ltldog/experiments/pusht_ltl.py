@@ -130,7 +130,10 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            ("ltldog_r_actions", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
            # the actions model in LTLDoG-S's posterior form: its values are margins as LTLDoG-S's, so its scales
            ("ltldog_r_posterior", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2),
-           ("ltldog_r_posterior", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
+           ("ltldog_r_posterior", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
+           # LTLDoG-R guiding each plan until its predicted value exceeds a margin, not 0 (the project's
+           # variant; the margin chosen on the tuning starts, docs/pusht-ltl.md: 26% at 0, 40% at 0.3)
+           ("ltldog_r_margin", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2, margin=0.3)}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
 # depth; H16 keeps its 8-action receding horizon and adds progression
 REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
@@ -139,7 +142,7 @@ REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(per
 SELECT_CANDIDATES = 3
 SELECT_METHODS = ("ltldog_r_select", "ltldog_r_actions_select")
 OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
-                     "ltldog_r_posterior") + SELECT_METHODS
+                     "ltldog_r_posterior", "ltldog_r_margin") + SELECT_METHODS
 REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
 
@@ -178,7 +181,10 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
     # the project's variants read the value of what guidance moves, the planned targets
-    targets_of = "states" if method == "ltldog_r" else "actions"
+    targets_of = "states" if method in ("ltldog_r", "ltldog_r_margin") else "actions"
+    if (method, task_name) not in LEARNED:
+        raise ValueError(f"{method!r} has no settings for PushT task {task_name!r} (it has them for "
+                         f"{[t for m, t in LEARNED if m == method]})")
     return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of),
                         LEARNED[method, task_name], through_denoiser=method == "ltldog_r_posterior")
 

@@ -22,9 +22,11 @@
 # Methods: `diffusion_policy` (unguided); `ltldog_s` (the true radii, exact LTLf);
 # `ltldog_r` (the value model over the noisy action window and the observations);
 # `ltldog_s_authors` (their DTL, their 5 x scale 2, their inflated radius; optional);
-# `ltldog_r_actions` (ours: the value model's targets over the planned actions) and
-# `ltldog_r_actions_select` (ours: the best of 3 such plans by that value model at t = 0).
-# Beyond the paper, `ltldog_s_replan` and `ltldog_r_replan` execute the same guides closed loop:
+# `ltldog_r_actions` (ours: the value model's targets over the planned actions),
+# `ltldog_r_actions_select` (ours: the best of 3 such plans by that value model at t = 0) and
+# `ltldog_r_margin` (ours: LTLDoG-R guiding each plan until its predicted value exceeds 0.3, not 0).
+# Beyond the paper, `ltldog_s_replan`, `ltldog_r_replan` and `ltldog_r_margin_replan` execute the
+# same guides closed loop:
 # a replan every 48 actions from the state reached, with each formula progressed by the
 # positions already executed (the guide sees only what remains; a decided formula is planned
 # unguided), warm-started from the rest of the previous plan at half depth.

@@ -106,6 +106,7 @@ def test_the_margin_variant_is_ltldog_r_guiding_to_a_margin():
     assert margin.value == plain.value  # the same value model (targets over the executed positions)
     assert margin.guide.margin > 0 and plain.guide.margin == 0
     assert margin.guide == dataclasses.replace(plain.guide, margin=margin.guide.margin)
+    assert pusht_ltl.pusht_guidance("ltldog_r_margin_replan", smoke, "h192", formulas).guidance == margin
     with pytest.raises(ValueError, match="no settings for PushT task 'h16'"):
         pusht_ltl.pusht_guidance("ltldog_r_margin", smoke, "h16", avoidance_formulas())
 

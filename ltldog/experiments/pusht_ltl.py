@@ -143,7 +143,7 @@ SELECT_CANDIDATES = 3
 SELECT_METHODS = ("ltldog_r_select", "ltldog_r_actions_select")
 OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
                      "ltldog_r_posterior", "ltldog_r_margin") + SELECT_METHODS
-REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan")
+REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan", "ltldog_r_margin_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
 
 

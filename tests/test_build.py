@@ -13,6 +13,7 @@ def test_jobs_are_checked():
     assert build.parse_job("avoid:large:mean") == ("avoid", "large", "mean")
     assert build.parse_job("policy:h192") == ("policy", "h192", None)
     assert build.parse_job("trials:until-test:ltldog_r") == ("trials", "until-test", "ltldog_r")
+    assert build.parse_job("trials:until-train:ltldog_r:share") == ("trials-share", "until-train", "ltldog_r")
     for bad in ("trials:avoid", "trials:until:ltldog_s", "trials:avoid:ltldog_x", "trials:avoid:ltldog_s:mean",
                 "planner", "trainer:umaze", "planner:huge", "avoid:umaze", "regressor:umaze:sum",
                 "planner:umaze:mean", "regressor:umaze:meanmax:x", "policy:h32", "policy:umaze", "policy:h16:mean"):
@@ -117,3 +118,12 @@ def test_pusht_trials_build_in_workers_guided_first_and_the_table_reads_them(tmp
         assert len(frame) == 6 * len(trial.starts) and frame["score"].between(0, 1).all()
         assert build.artifact_path(smoke, job).exists()
     assert build.build("smoke", jobs) == {}
+
+
+def test_a_spare_worker_shares_a_guided_column_in_parts():
+    smoke = get_profile("smoke")
+    jobs = ["trials:until-train:ltldog_r", "trials:until-train:diffusion_policy", "trials:until-test:ltldog_s"]
+    assert build._shares(smoke, jobs) == ["trials:until-train:ltldog_r:share"]  # the only column in parts
+    share = "trials:until-train:ltldog_r:share"
+    assert build.artifact_path(smoke, share) == build.artifact_path(smoke, jobs[0])  # its work ends in the column
+    assert build.cost(smoke, jobs[1]) < build.cost(smoke, share) < build.cost(smoke, jobs[0])

@@ -116,3 +116,36 @@ def test_a_column_in_parts_resumes_from_the_parts_it_has(monkeypatch):
     assert again.equals(whole)
     assert pusht_ltl.trial_set(get_profile("smoke"), "until-train").parts("ltldog_s") == 6
     assert pusht_ltl.trial_set(get_profile("smoke"), "until-train").parts("diffusion_policy") is None
+
+
+def test_a_second_process_shares_a_columns_parts(monkeypatch):
+    """`share_parts` steps the parts nobody holds, last first; the column's own run then steps
+    only what is left and puts the parts together (episodes stand in: the locking is tested)."""
+    from ltldog.experiments.artifacts import build_lock
+
+    smoke = get_profile("smoke")
+    formulas = (parse("G !p0"), parse("F p1"), parse("G !p2"))
+    trial = pusht_ltl.TrialSet("share", "h16", formulas, formulas, (100000, 100001), part_formulas=1)
+    policy = ensure_policy(smoke, "h16", progress=False)
+    guidance = pusht_ltl.pusht_guidance("ltldog_s", smoke, "h16", formulas)
+    stepped = []
+
+    def episodes(policy, formulas, starts, *, guidance, seed=0, progress=False):
+        stepped.append(list(formulas))
+        n = len(formulas) * len(starts)
+        return {"formula": np.repeat(np.arange(len(formulas)), len(starts)), "start": np.tile(starts, len(formulas)),
+                "score": np.full(n, seed % 97 / 97), "sat_exact": np.ones(n, bool), "sat_dtl": np.ones(n, bool),
+                "seconds_sampling": np.zeros(n)}
+
+    monkeypatch.setattr(pusht_ltl, "episode_trials", episodes)
+    parts = pusht_ltl._parts(formulas, trial.name, 0, 1)
+    paths = [pusht_ltl._part_path(policy, "ltldog_s", guidance, trial.starts, part) for part in parts]
+    with build_lock(paths[2]):  # the column's own process is stepping its last part
+        assert pusht_ltl.share_parts(smoke, trial, "ltldog_s") == 2  # the share takes the other two
+    assert [p.exists() for p in paths] == [True, True, False] and stepped == [[formulas[1]], [formulas[0]]]
+    column = pusht_ltl.set_trials(smoke, trial, "ltldog_s")
+    assert stepped[2:] == [[formulas[2]]]  # only the part nobody had stepped
+    assert column["formula"].tolist() == [0, 0, 1, 1, 2, 2] and column["start"].tolist() == [100000, 100001] * 3
+    assert column["score"].nunique() == 3  # each part its own noise stream, as when one process steps them all
+    assert pusht_ltl.share_parts(smoke, trial, "ltldog_s") == 0  # nothing left to share
+    assert pusht_ltl.share_parts(smoke, trial, "diffusion_policy") == 0  # an unguided column has no parts

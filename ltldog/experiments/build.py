@@ -16,7 +16,9 @@ and for value models the trajectory pooling POOL (`ValueNet`; default: the profi
 `value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192; or trials:SET:METHOD, one
 PushT method's episodes on a trial set of `pusht_ltl.TRIAL_SETS` (its value model trained
 first where the method has one: a guided PushT column costs about an hour of one core at
-`laptop`, so the PushT tables run their methods in parallel too). A table's jobs are the planners and value models of every method its notebook
+`laptop`, so the PushT tables run their methods in parallel too; a worker left over, where there
+are fewer jobs than workers, steps the parts of a guided column that is cached in parts, from
+its last part on, beside the column's own job: `trials:SET:METHOD:share`). A table's jobs are the planners and value models of every method its notebook
 runs by default; `table3-pooling` adds the value models of Table III's optional pooling
 ablation (`ltldog_r_meanpool`: POOL mean).
 """
@@ -39,6 +41,7 @@ from .profiles import MAZES, Profile, get_profile
 
 KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials", "mixture", "mixture_until")
 POLICY_TASKS = ("h16", "h192")
+SHARE = "share"  # trials:SET:METHOD:share, a helper stepping a column's parts beside its own job
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
     "table3-pooling": [f"regressor:{maze_name}:mean" for maze_name in MAZES],  # `make table3 POOLING_ABLATION=1`
@@ -61,10 +64,12 @@ def parse_job(spec: str) -> tuple[str, str, str | None]:
     if parts[0] == "trials":
         from .pusht_ltl import PUSHT_METHODS, TRIAL_SETS
 
-        if len(parts) != 3 or parts[1] not in TRIAL_SETS or parts[2] not in PUSHT_METHODS:
+        if (len(parts) not in (3, 4) or parts[1] not in TRIAL_SETS or parts[2] not in PUSHT_METHODS
+                or parts[3:] not in ([], [SHARE])):
             raise ValueError(f"bad job {spec!r}: a trials job is trials:SET:METHOD with SET in {TRIAL_SETS} "
-                             f"and METHOD in {PUSHT_METHODS}")
-        return "trials", parts[1], parts[2]
+                             f"and METHOD in {PUSHT_METHODS} (trials:SET:METHOD:{SHARE}: a second process's share "
+                             f"of its parts)")
+        return ("trials-share" if len(parts) == 4 else "trials"), parts[1], parts[2]
     kind, maze_name, pool = parts + [None] if len(parts) == 2 else parts if len(parts) == 3 else ("", "", "")
     if kind == "policy" and len(parts) == 2:
         if maze_name not in POLICY_TASKS:
@@ -117,7 +122,7 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
         from .pusht_policy import policy_folder
 
         return policy_folder(profile, maze_name, seed)[0] / "model.pt"
-    if kind == "trials":
+    if kind in ("trials", "trials-share"):  # a share's work ends in its column's file
         from .pusht_ltl import set_trials_path, trial_set
 
         return set_trials_path(profile, trial_set(profile, maze_name), pool, seed)
@@ -137,6 +142,8 @@ def cost(profile: Profile, spec: str) -> float:
         return train.steps * train.batch_size / 64 * {"h16": 12, "h192": 40}[maze_name]
     if kind == "trials":  # after any policy (a trials job waits for its policy); a guided column
         return -1.0 if pool == "diffusion_policy" else -0.5  # costs 3-4x an unguided one, so it starts first
+    if kind == "trials-share":  # with its column, before the unguided ones
+        return -0.75
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
@@ -163,6 +170,12 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
         profile = get_profile(profile_name)
         set_trials(profile, trial_set(profile, maze_name), pool, seed, progress=progress)
         return time.perf_counter() - tic
+    if kind == "trials-share":
+        from .pusht_ltl import share_parts, trial_set
+
+        profile = get_profile(profile_name)
+        share_parts(profile, trial_set(profile, maze_name), pool, seed, progress=progress)
+        return time.perf_counter() - tic
     profile = job_profile(get_profile(profile_name), maze_name)
     if kind == "data":
         ensure_dataset(profile, maze_name, seed, progress=progress)
@@ -171,6 +184,15 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
     else:
         ensure_value_model(value_model_spec_of(profile, kind, maze_name, pool, seed), progress=progress)
     return time.perf_counter() - tic
+
+
+def _shares(profile: Profile, specs: Sequence[str]) -> list[str]:
+    """A share job for each guided PushT column among `specs` that is stepped in parts."""
+    from .pusht_ltl import trial_set
+
+    columns = [(spec, parse_job(spec)) for spec in specs]
+    return [f"{spec}:{SHARE}" for spec, (kind, set_name, method) in columns
+            if kind == "trials" and trial_set(profile, set_name).parts(method) is not None]
 
 
 def _built(profile: Profile, spec: str, seed: int) -> bool:
@@ -187,10 +209,12 @@ def _one_thread() -> None:
 
 def build(profile_name: str, specs: Sequence[str], *, workers: int = 1, seed: int = 0) -> dict[str, float]:
     """Build the missing artifacts of `specs` ({job: seconds}); `workers` > 1 runs them in
-    that many one-thread processes, longest first; 1 (or a single missing job) runs them
-    here, one after another, at the default thread count."""
+    that many one-thread processes, longest first, and a worker left over shares a guided
+    PushT column's parts with its job (`trials:SET:METHOD:share`); 1 (or a single job) runs
+    them here, one after another, at the default thread count."""
     profile = get_profile(profile_name)
     missing = [s for s in dict.fromkeys(specs) if not _built(profile, s, seed)]
+    missing += _shares(profile, missing)[:max(0, workers - len(missing))]
     missing.sort(key=lambda s: -cost(profile, s))
     if workers <= 1 or len(missing) <= 1:  # one job: here, with every thread
         return {s: run_job(profile_name, s, seed, progress=True) for s in missing}

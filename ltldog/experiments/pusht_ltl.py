@@ -35,6 +35,7 @@ from .pusht_policy import DiffusionPolicy, PlanSelection, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
 from .pusht_value import (PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec,
                           regressor_guide, value_score)
+from .artifacts import try_lock
 from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -313,19 +314,66 @@ def method_trials(policy: DiffusionPolicy, method: str, guidance: Guidance,
                          rebuild=f"delete {path.name} to step its episodes again")
 
 
+def _parts(formulas: Sequence[Formula], set_name: str, seed: int, part_formulas: int) -> list[dict]:
+    """Each part's first formula index and its `method_trials` arguments: its formulas, its own
+    trial-set name (so its own file) and its own noise stream."""
+    return [{"first": first, "formulas": formulas[first:first + part_formulas], "set_name": f"{set_name}-part{k}",
+             "seed": seeds.stream(seed, "noise", "pusht", set_name, k)}
+            for k, first in enumerate(range(0, len(formulas), part_formulas))]
+
+
 def _in_parts(policy: DiffusionPolicy, method: str, guidance: Guidance, formulas: Sequence[Formula],
               starts: Sequence[int], *, set_name: str, seed: int, progress: bool, part_formulas: int) -> pd.DataFrame:
     """`method_trials` of `part_formulas` formulas at a time (part k: its own file and noise
-    stream), concatenated with the formula index counted over the whole list."""
-    frames = []
-    for k, first in enumerate(range(0, len(formulas), part_formulas)):
+    stream), concatenated with the formula index counted over the whole list. A part that another
+    process is stepping now (`share_parts`) is left for last, then read from its file."""
+    parts = _parts(formulas, set_name, seed, part_formulas)
+    busy = [k for k, part in enumerate(parts) if _stepped_elsewhere(policy, method, guidance, starts, part)]
+    frames = {}
+    for k in [k for k in range(len(parts)) if k not in busy] + busy:
+        part = parts[k]
         if progress:
-            print(f"{method} on {set_name}: part {k + 1} of {-(-len(formulas) // part_formulas)}", flush=True)
-        part = method_trials(policy, method, guidance, formulas[first:first + part_formulas], starts,
-                             set_name=f"{set_name}-part{k}", seed=seeds.stream(seed, "noise", "pusht", set_name, k),
-                             progress=progress)
-        frames.append(part.assign(formula=part["formula"] + first))
-    return pd.concat(frames, ignore_index=True)
+            print(f"{method} on {set_name}: part {k + 1} of {len(parts)}", flush=True)
+        frame = method_trials(policy, method, guidance, part["formulas"], starts, set_name=part["set_name"],
+                              seed=part["seed"], progress=progress)
+        frames[k] = frame.assign(formula=frame["formula"] + part["first"])
+    return pd.concat([frames[k] for k in range(len(parts))], ignore_index=True)
+
+
+def _part_path(policy: DiffusionPolicy, method: str, guidance: Guidance, starts: Sequence[int], part: dict):
+    return trials_path(policy.identity, policy.sampling_steps, method, guidance, part["formulas"], starts,
+                       set_name=part["set_name"], seed=part["seed"])
+
+
+def _stepped_elsewhere(policy: DiffusionPolicy, method: str, guidance: Guidance, starts: Sequence[int],
+                       part: dict) -> bool:
+    with try_lock(_part_path(policy, method, guidance, starts, part)) as free:
+        return not free
+
+
+def share_parts(profile, trial: "TrialSet", method: str, seed: int = 0, *, device: str | torch.device = "cpu",
+                progress: bool = False) -> int:
+    """Step the parts of `method`'s column on `trial` that are neither cached nor being stepped by
+    another process, last part first, so that a second process shares a column with the one
+    running `set_trials` on it (which leaves the parts stepped here for last and reads them).
+    Returns how many parts it stepped; a column without parts has none to share."""
+    from .pusht_policy import ensure_policy
+
+    if trial.parts(method) is None:
+        return 0
+    policy = ensure_policy(profile, trial.task, seed, device=device, progress=False)
+    guidance = pusht_guidance(method, profile, trial.task, trial.training, seed)
+    stepped = 0
+    for part in reversed(_parts(trial.formulas, trial.name, seed, trial.parts(method))):
+        path = _part_path(policy, method, guidance, trial.starts, part)
+        if path.exists() or _stepped_elsewhere(policy, method, guidance, trial.starts, part):  # cached or taken
+            continue
+        if progress:
+            print(f"{method} on {trial.name}: sharing {part['set_name']}", flush=True)
+        method_trials(policy, method, guidance, part["formulas"], trial.starts, set_name=part["set_name"],
+                      seed=part["seed"], progress=progress)
+        stepped += 1
+    return stepped
 
 
 @dataclass(frozen=True)
@@ -404,7 +452,7 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
 
 __all__ = ["N_TRAIN_TEMPORAL", "OPEN_LOOP_METHODS", "POSTERIOR", "PROPS", "PUSHT_METHODS", "REPLAN", "REPLAN_METHODS",
            "SELECT_CANDIDATES", "SELECT_METHODS", "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned",
-           "PushTSelected", "selected_episodes", "TRIAL_SETS", "TrialSet",
+           "PushTSelected", "selected_episodes", "share_parts", "TRIAL_SETS", "TrialSet",
            "authors_margins", "avoidance_formulas", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
            "trial_columns", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
            "temporal_formulas", "verdicts"]

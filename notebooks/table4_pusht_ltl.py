@@ -102,7 +102,7 @@ for ax, (name, trial) in zip(axes, sets.items()):
 axes[0].set_ylabel("satisfaction % (exact)")
 axes[0].set_ylim(0, 100)
 handles = {label: h for ax in axes for h, label in zip(*ax.get_legend_handles_labels())}
-columns = min(len(handles), 4)
+columns = max(1, min(len(handles), 4))
 fig.legend(handles.values(), handles.keys(), fontsize=8, ncol=columns, loc="lower center")
 fig.tight_layout(rect=(0, 0.06 * -(-len(handles) // columns) + 0.02, 1, 1))
 save_figure(fig, f"table4_pusht_ltl_{profile}")

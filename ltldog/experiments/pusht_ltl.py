@@ -331,13 +331,17 @@ def _in_parts(policy: DiffusionPolicy, method: str, guidance: Guidance, formulas
     busy = [k for k, part in enumerate(parts) if _stepped_elsewhere(policy, method, guidance, starts, part)]
     frames = {}
     for k in [k for k in range(len(parts)) if k not in busy] + busy:
-        part = parts[k]
         if progress:
             print(f"{method} on {set_name}: part {k + 1} of {len(parts)}", flush=True)
-        frame = method_trials(policy, method, guidance, part["formulas"], starts, set_name=part["set_name"],
-                              seed=part["seed"], progress=progress)
-        frames[k] = frame.assign(formula=frame["formula"] + part["first"])
+        frame = _part_trials(policy, method, guidance, starts, parts[k], progress)
+        frames[k] = frame.assign(formula=frame["formula"] + parts[k]["first"])
     return pd.concat([frames[k] for k in range(len(parts))], ignore_index=True)
+
+
+def _part_trials(policy: DiffusionPolicy, method: str, guidance: Guidance, starts: Sequence[int], part: dict,
+                 progress: bool) -> pd.DataFrame:
+    return method_trials(policy, method, guidance, part["formulas"], starts, set_name=part["set_name"],
+                         seed=part["seed"], progress=progress)
 
 
 def _part_path(policy: DiffusionPolicy, method: str, guidance: Guidance, starts: Sequence[int], part: dict):
@@ -357,12 +361,9 @@ def share_parts(profile, trial: "TrialSet", method: str, seed: int = 0, *, devic
     another process, last part first, so that a second process shares a column with the one
     running `set_trials` on it (which leaves the parts stepped here for last and reads them).
     Returns how many parts it stepped; a column without parts has none to share."""
-    from .pusht_policy import ensure_policy
-
     if trial.parts(method) is None:
         return 0
-    policy = ensure_policy(profile, trial.task, seed, device=device, progress=False)
-    guidance = pusht_guidance(method, profile, trial.task, trial.training, seed)
+    policy, guidance = _column(profile, trial, method, seed, device)
     stepped = 0
     for part in reversed(_parts(trial.formulas, trial.name, seed, trial.parts(method))):
         path = _part_path(policy, method, guidance, trial.starts, part)
@@ -370,8 +371,7 @@ def share_parts(profile, trial: "TrialSet", method: str, seed: int = 0, *, devic
             continue
         if progress:
             print(f"{method} on {trial.name}: sharing {part['set_name']}", flush=True)
-        method_trials(policy, method, guidance, part["formulas"], trial.starts, set_name=part["set_name"],
-                      seed=part["seed"], progress=progress)
+        _part_trials(policy, method, guidance, trial.starts, part, progress)
         stepped += 1
     return stepped
 
@@ -427,12 +427,17 @@ def set_trials_path(profile, trial: TrialSet, method: str, seed: int = 0):
 def set_trials(profile, trial: TrialSet, method: str, seed: int = 0, *, device: str | torch.device = "cpu",
                progress: bool = False) -> pd.DataFrame:
     """`method_trials` of `method` on `trial` with the profile's policy for its task."""
+    policy, guidance = _column(profile, trial, method, seed, device)
+    return method_trials(policy, method, guidance, trial.formulas, trial.starts, set_name=trial.name, seed=seed,
+                         progress=progress, part_formulas=trial.parts(method))
+
+
+def _column(profile, trial: TrialSet, method: str, seed: int, device) -> tuple[DiffusionPolicy, Guidance]:
+    """The policy and guidance of `method`'s column on `trial` (`set_trials`, `share_parts`)."""
     from .pusht_policy import ensure_policy
 
     policy = ensure_policy(profile, trial.task, seed, device=device, progress=False)
-    return method_trials(policy, method, pusht_guidance(method, profile, trial.task, trial.training, seed),
-                         trial.formulas, trial.starts, set_name=trial.name, seed=seed, progress=progress,
-                         part_formulas=trial.parts(method))
+    return policy, pusht_guidance(method, profile, trial.task, trial.training, seed)
 
 
 def table_rows(trials: pd.DataFrame, **labels) -> list[dict]:

@@ -24,7 +24,9 @@
 # `ltldog_s_authors` (their DTL, their 5 x scale 2, their inflated radius; optional);
 # `ltldog_r_actions` (ours: the value model's targets over the planned actions),
 # `ltldog_r_actions_select` (ours: the best of 3 such plans by that value model at t = 0) and
-# `ltldog_r_margin` (ours: LTLDoG-R guiding each plan until its predicted value exceeds 0.3, not 0).
+# `ltldog_r_margin` (ours: LTLDoG-R guiding each plan until its predicted value exceeds 0.3, not 0) and
+# `ltldog_r_guided_data` (ours: LTLDoG-R whose value model also trains on the executed plans of
+# LTLDoG-S for each training formula from 10 starts of their own, outside the test and tuning starts).
 # Beyond the paper, `ltldog_s_replan`, `ltldog_r_replan` and `ltldog_r_margin_replan` execute the
 # same guides closed loop:
 # a replan every 48 actions from the state reached, with each formula progressed by the

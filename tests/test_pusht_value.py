@@ -165,3 +165,37 @@ def test_the_value_score_rates_plans_as_the_model_reads_them_at_t0():
     with torch.no_grad():
         want = net(x, torch.zeros(4, dtype=torch.long), obs, net.formula(model.graphs(rows)))
     assert got.shape == (4,) and np.allclose(got, want.numpy(), atol=1e-6)
+
+
+def test_the_guided_data_variant_trains_on_ltldog_s_rollouts_of_its_own_starts(tmp_path, monkeypatch):
+    from ltldog.experiments import pusht_ltl
+    from ltldog.experiments.configs import for_maze
+    from ltldog.experiments.pusht_policy import TASKS, DiffusionPolicy, build_policy_diffusion, policy_folder
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke, formulas = get_profile("smoke"), pusht_ltl.temporal_formulas()[0][:2]
+    config, task = for_maze(smoke.policy, "h192"), TASKS["h192"]  # an untrained policy of the smoke one's identity
+    normalizer = PolicyWindows(load_demos(config.demos), task.horizon, task.n_obs_steps, task.n_action_steps).normalizer
+    policy = DiffusionPolicy(build_policy_diffusion(config, task), normalizer, task, config.sampling_steps,
+                             identity=policy_folder(smoke, "h192")[1])
+    guided = pusht_ltl.pusht_guidance("ltldog_r_guided_data", smoke, "h192", formulas)
+    plain = pusht_ltl.pusht_guidance("ltldog_r", smoke, "h192", formulas)
+    assert guided.guide == plain.guide and guided.rollouts.guidance == pusht_ltl.POSTERIOR["ltldog_s", "h192"]
+    assert guided.value == dataclasses.replace(plain.value, rollouts=guided.value.rollouts) and guided.value.rollouts
+    assert "rollouts" not in str(as_data(plain))  # LTLDoG-R keeps its keys
+    test_starts = set(smoke.evaluation.pusht_seeds())
+    assert not test_starts & set(guided.rollouts.seeds())
+    with pytest.raises(ValueError, match="trains on rollouts"):
+        pusht_value.ensure_pusht_value(guided.value, progress=False)
+    data = pusht_ltl.guided_rollouts(policy, guided.rollouts, formulas)
+    n = len(formulas) * guided.rollouts.n_starts
+    assert data["key"] == guided.value.rollouts and len(data["episode_ends"]) == n == len(data["formula"])
+    assert data["state"].shape == (data["episode_ends"][-1], 5) and data["action"].shape == (len(data["state"]), 2)
+    windows = PolicyWindows(data, 192, 2, 191)
+    assert len(windows) == n * 191  # every 191-action episode gives as many windows as a demonstration of its length
+    monkeypatch.setattr(pusht_ltl, "episode_trials", lambda *a, **k: pytest.fail("stepped twice"))
+    model = pusht_ltl.value_model(policy, guided)
+    saved = torch.load(pusht_value.pusht_value_folder(guided.value)[0] / "model.pt", weights_only=True)
+    assert len(saved["losses"]) == 20 and isinstance(model, pusht_value.PushTValueModel)
+    with pytest.raises(ValueError, match="no settings for PushT task 'h16'"):
+        pusht_ltl.pusht_guidance("ltldog_r_guided_data", smoke, "h16", avoidance_formulas())

@@ -28,6 +28,7 @@ from ..data.windows import Normalizer
 from ..envs import pusht
 from ..guidance import PosteriorGuide
 from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, evaluate
+from ..integrity import usable, verified_file
 from ..paths import artifacts
 from . import seeds
 from .configs import LearnedGuidanceConfig, config_hash
@@ -35,7 +36,7 @@ from .pusht_policy import DiffusionPolicy, PlanSelection, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
 from .pusht_value import (PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec,
                           regressor_guide, value_score)
-from .artifacts import try_lock
+from .artifacts import build_lock, try_lock
 from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -104,6 +105,20 @@ class PushTGuidance:
 
 
 @dataclass(frozen=True)
+class GuidedRollouts:
+    """LTLDoG-S's executed plans for every training formula from `n_starts` starts of their own
+    (seeds from `first_seed`: neither the test starts nor the tuning ones), whose windows join the
+    demonstrations' in LTLDoG-R's value data (the project's variant `ltldog_r_guided_data`: the
+    demonstrations rarely do what a two-level formula asks, these plans mostly do)."""
+    guidance: PushTGuidance
+    n_starts: int
+    first_seed: int = 300_000
+
+    def seeds(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.n_starts))
+
+
+@dataclass(frozen=True)
 class PushTLearned:
     """LTLDoG-R on PushT: the value model (`pusht_value.PushTValueSpec`) and the guide's settings;
     `through_denoiser` (the project's `ltldog_r_posterior`): the value model read at t = 0 on the
@@ -111,6 +126,7 @@ class PushTLearned:
     value: PushTValueSpec
     guide: LearnedGuidanceConfig
     through_denoiser: bool = field(default=False, metadata={"key": "unless_default"})
+    rollouts: GuidedRollouts | None = field(default=None, metadata={"key": "unless_default"})
 
 
 # LTLDoG-S's scale with the true radii: the margin 1 - d / r changes about (high - low) / 2 / r
@@ -134,7 +150,11 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            ("ltldog_r_posterior", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
            # LTLDoG-R guiding each plan until its predicted value exceeds a margin, not 0 (the project's
            # variant; the margin chosen on the tuning starts, docs/pusht-ltl.md: 26% at 0, 40% at 0.3)
-           ("ltldog_r_margin", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2, margin=0.3)}
+           ("ltldog_r_margin", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2, margin=0.3),
+           # LTLDoG-R's guide as the authors', its value model also trained on LTLDoG-S's plans (`GUIDED_ROLLOUTS`)
+           ("ltldog_r_guided_data", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
+# the rollouts of `ltldog_r_guided_data`: LTLDoG-S (its Table IV settings) from 10 starts per training formula
+GUIDED_ROLLOUT_STARTS = {"h192": 10}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
 # depth; H16 keeps its 8-action receding horizon and adds progression
 REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(period=8, warm_depth=1.0)}
@@ -143,7 +163,7 @@ REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(per
 SELECT_CANDIDATES = 3
 SELECT_METHODS = ("ltldog_r_select", "ltldog_r_actions_select")
 OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
-                     "ltldog_r_posterior", "ltldog_r_margin") + SELECT_METHODS
+                     "ltldog_r_posterior", "ltldog_r_margin", "ltldog_r_guided_data") + SELECT_METHODS
 REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan", "ltldog_r_margin_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
 
@@ -182,12 +202,61 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
     # the project's variants read the value of what guidance moves, the planned targets
-    targets_of = "states" if method in ("ltldog_r", "ltldog_r_margin") else "actions"
+    targets_of = "states" if method in ("ltldog_r", "ltldog_r_margin", "ltldog_r_guided_data") else "actions"
     if (method, task_name) not in LEARNED:
         raise ValueError(f"{method!r} has no settings for PushT task {task_name!r} (it has them for "
                          f"{[t for m, t in LEARNED if m == method]})")
-    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of),
-                        LEARNED[method, task_name], through_denoiser=method == "ltldog_r_posterior")
+    rollouts, key = None, ""
+    if method == "ltldog_r_guided_data":
+        rollouts = GuidedRollouts(POSTERIOR["ltldog_s", task_name],
+                                  min(GUIDED_ROLLOUT_STARTS[task_name], profile.evaluation.pusht_starts))
+        key = rollouts_key(_policy_identity(profile, task_name, seed), rollouts, training_formulas, seed)
+    return PushTLearned(pusht_value_spec(profile, task_name, training_formulas, seed, targets_of=targets_of,
+                                         rollouts=key),
+                        LEARNED[method, task_name], through_denoiser=method == "ltldog_r_posterior", rollouts=rollouts)
+
+
+def _policy_identity(profile, task_name: str, seed: int) -> tuple[dict, int | None]:
+    """(identity, sampling steps) of the profile's policy for `task_name`, without loading it."""
+    from .configs import for_maze
+    from .pusht_policy import policy_folder
+
+    return policy_folder(profile, task_name, seed)[1], for_maze(profile.policy, task_name).sampling_steps
+
+
+def rollouts_key(policy: tuple[dict, int | None], rollouts: GuidedRollouts, formulas: Sequence[Formula],
+                 seed: int = 0) -> str:
+    """The cache key of `rollouts` on `formulas` by the policy of (identity, sampling steps)."""
+    return config_hash({"policy": policy[0], "sampling_steps": policy[1], "rollouts": rollouts,
+                        "formulas": [str(f) for f in formulas], "seed": seed})
+
+
+ROLLOUT_KEYS = ("formula", "start", "states", "actions", "sat_exact")
+
+
+def guided_rollouts(policy: DiffusionPolicy, rollouts: GuidedRollouts, formulas: Sequence[Formula], seed: int = 0,
+                    *, progress: bool = False) -> dict:
+    """The episodes of `rollouts` (every formula from each of its starts, stepped together), cached
+    under `<artifacts>/rollouts`, as a demonstrations dict ("state", "action", "episode_ends":
+    `PolicyWindows` reads it) with the episodes' "formula", "sat_exact" and the cache "key"."""
+    key = rollouts_key((policy.identity, policy.sampling_steps), rollouts, formulas, seed)
+    path = artifacts() / "rollouts" / f"pusht-guided-{key}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with build_lock(path):
+        if not usable(path, then="stepping the episodes again"):
+            run = episode_trials(policy, formulas, rollouts.seeds(), guidance=rollouts.guidance,
+                                 seed=seeds.stream(seed, "noise", "pusht", "guided-rollouts"), progress=progress,
+                                 keep=("states", "actions"))
+            with verified_file(path) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, **{k: run[k] for k in ROLLOUT_KEYS})
+        with np.load(path, allow_pickle=False) as z:
+            run = {k: z[k] for k in ROLLOUT_KEYS}
+    states, actions = run["states"][:, :-1], run["actions"]  # the state before each action
+    n, steps = actions.shape[:2]
+    return {"state": states.reshape(-1, states.shape[-1]), "action": actions.reshape(-1, actions.shape[-1]),
+            "episode_ends": steps * np.arange(1, n + 1), "formula": run["formula"], "sat_exact": run["sat_exact"],
+            "key": key}
 
 
 def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned, *, progress: bool = False):
@@ -196,8 +265,18 @@ def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearne
     once, reads the whole window)."""
     if isinstance(guidance, PushTGuidance):
         return lambda formulas, window=slice(None): posterior_guide(policy, formulas, guidance, window)
-    model = ensure_pusht_value(guidance.value, progress=progress).to(policy.device)
+    model = value_model(policy, guidance, progress=progress)
     return lambda formulas, window=slice(None): _learned_guide(model, formulas, guidance)
+
+
+def value_model(policy: DiffusionPolicy, guidance: PushTLearned, *, progress: bool = False):
+    """LTLDoG-R's trained value model of `guidance` on `policy`'s device (its rollouts, where it
+    trains on some, stepped with `policy` first)."""
+    rollouts = None
+    if guidance.rollouts is not None:
+        rollouts = lambda: guided_rollouts(policy, guidance.rollouts, guidance.value.formulas, guidance.value.seed,  # noqa: E731
+                                           progress=progress)
+    return ensure_pusht_value(guidance.value, progress=progress, rollouts=rollouts).to(policy.device)
 
 
 def _learned_guide(model, formulas: Sequence[Formula], guidance: PushTLearned):
@@ -249,7 +328,7 @@ def selected_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seed
                       selected: PushTSelected, *, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
     """`run_episodes` whose every replan plans `selected.candidates` rows per episode under the
     learned guide and executes the one the guide's value model rates highest."""
-    model = ensure_pusht_value(selected.guidance.value, progress=progress).to(policy.device)
+    model = value_model(policy, selected.guidance, progress=progress)
     rows = [f for f in formulas for _ in range(selected.candidates)]
     guide = _learned_guide(model, rows, selected.guidance)
     select = PlanSelection(selected.candidates, value_score(model, policy, rows))
@@ -257,15 +336,17 @@ def selected_episodes(policy: DiffusionPolicy, formulas: Sequence[Formula], seed
 
 
 def episode_trials(policy: DiffusionPolicy, formulas: Sequence[Formula], starts: Sequence[int], *,
-                   guidance: Guidance, seed: int = 0, progress: bool = False) -> dict[str, np.ndarray]:
+                   guidance: Guidance, seed: int = 0, progress: bool = False,
+                   keep: Sequence[str] = ()) -> dict[str, np.ndarray]:
     """Every (formula, start) pair as one episode, all stepped together (formula-major):
-    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode, and
-    "evaluations" (denoiser rows per episode) for a closed loop with progression."""
+    {"formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling"} per episode,
+    "evaluations" (denoiser rows per episode) for a closed loop with progression, and the
+    run's entries named in `keep` (e.g. "states", "actions")."""
     rows = [(i, s) for i in range(len(formulas)) for s in starts]
     run = guided_episodes(policy, [formulas[i] for i, _ in rows], [s for _, s in rows], guidance=guidance,
                           seed=seed, progress=progress)
     return {"formula": np.array([i for i, _ in rows]), "start": np.array([s for _, s in rows]),
-            **{k: run[k] for k in trial_columns(guidance)[2:]}}
+            **{k: run[k] for k in (*trial_columns(guidance)[2:], *keep)}}
 
 
 TRIAL_COLUMNS = ("formula", "start", "score", "sat_exact", "sat_dtl", "seconds_sampling")
@@ -458,6 +539,6 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
 __all__ = ["N_TRAIN_TEMPORAL", "OPEN_LOOP_METHODS", "POSTERIOR", "PROPS", "PUSHT_METHODS", "REPLAN", "REPLAN_METHODS",
            "SELECT_CANDIDATES", "SELECT_METHODS", "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned",
            "PushTSelected", "selected_episodes", "share_parts", "TRIAL_SETS", "TrialSet",
-           "authors_margins", "avoidance_formulas", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
+           "GuidedRollouts", "authors_margins", "avoidance_formulas", "guided_rollouts", "rollouts_key", "value_model", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
            "trial_columns", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",
            "temporal_formulas", "verdicts"]

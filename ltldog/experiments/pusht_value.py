@@ -11,7 +11,7 @@ graph, and regresses the target (MSE). `ensure_pusht_value(profile, "h16", formu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -60,6 +60,9 @@ class PushTValueSpec:
     # what the targets read: "states", the window's executed agent positions (the authors'), or
     # "actions", its planned targets (what guidance moves; the project's variant `ltldog_r_actions`)
     targets_of: str = field(default="states", metadata={"key": "unless_default"})
+    # the cache key of guided rollouts whose windows join the demonstrations' ("": none; the
+    # project's variant `ltldog_r_guided_data`, `pusht_ltl.guided_rollouts`)
+    rollouts: str = field(default="", metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
         if self.targets_of not in ("states", "actions"):
@@ -67,15 +70,16 @@ class PushTValueSpec:
 
 
 def pusht_value_spec(profile: Profile, task_name: str, formulas: Sequence[Formula], seed: int = 0, *,
-                     targets_of: str = "states") -> PushTValueSpec:
+                     targets_of: str = "states", rollouts: str = "") -> PushTValueSpec:
     """The value model the profile trains for `task_name` ("h16" or "h192") on `formulas`, over
-    the demonstrations its policy for that task trains on, its targets read from `targets_of`."""
+    the demonstrations its policy for that task trains on (and the rollouts of key `rollouts`),
+    its targets read from `targets_of`."""
     policy = for_maze(profile.policy, task_name)
     pool = profile.value.pool if profile.value.pool in ("meanmax", "mean") else "meanmax"
     return PushTValueSpec(task_name, digest(demo_path(policy.demos))["sha256"], tuple(formulas), profile.value.windows,
                           profile.value.targets, tuple(policy.down_dims), policy.step_embed_dim,
                           policy.n_diffusion_steps, pool, for_maze(profile.policy_value_train, task_name), seed,
-                          demos=str(policy.demos), targets_of=targets_of)
+                          demos=str(policy.demos), targets_of=targets_of, rollouts=rollouts)
 
 
 class PushTValueModel(nn.Module):
@@ -127,39 +131,70 @@ def pusht_value_folder(spec: PushTValueSpec):
     return artifacts() / "value_models" / f"pusht-{spec.task}-{config_hash(identity)}", identity
 
 
-def ensure_pusht_value(spec: PushTValueSpec, *, progress: bool = True) -> PushTValueModel:
-    """The trained (EMA) value model of `spec`, built through the cache."""
+def ensure_pusht_value(spec: PushTValueSpec, *, progress: bool = True,
+                       rollouts: Callable[[], dict] | None = None) -> PushTValueModel:
+    """The trained (EMA) value model of `spec`, built through the cache; `rollouts()` gives the
+    rollouts a spec with `rollouts` set trains on (a demos dict with its "key"), called only to train."""
     folder, identity = pusht_value_folder(spec)
     final = folder / "model.pt"
     model = seeded(seeds.stream(spec.seed, "init", "value-pusht", spec.task), lambda: build_pusht_value(spec))
     with build_lock(folder):
         if not usable(final):
-            _train(model, spec, identity, folder, progress)
+            _train(model, spec, identity, folder, progress, _extra_demos(spec, rollouts))
         load_weights(model, load_checkpoint(final, identity)["ema"])
     return model.eval()
 
 
-def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder, progress: bool) -> None:
+def _extra_demos(spec: PushTValueSpec, rollouts: Callable[[], dict] | None) -> dict | None:
+    """The rollouts `spec` names, checked against their key (None where it names none)."""
+    if not spec.rollouts:
+        return None
+    if rollouts is None:
+        raise ValueError(f"the PushT value model {spec.task} trains on rollouts {spec.rollouts!r}: "
+                         "pass ensure_pusht_value(..., rollouts=) (pusht_ltl.guide_factory does)")
+    extra = rollouts()
+    if extra.get("key") != spec.rollouts:
+        raise ValueError(f"rollouts {extra.get('key')!r} given where the spec names {spec.rollouts!r}")
+    return extra
+
+
+def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder, progress: bool,
+           extra_demos: dict | None = None) -> None:
     task = TASKS[spec.task]
     windows = PolicyWindows(load_demos(spec.demos or None), task.horizon, task.n_obs_steps, task.n_action_steps)
     if digest(demo_path(spec.demos or None))["sha256"] != spec.demos_sha256:
         raise ValueError(f"the demonstrations {spec.demos!r} are not the ones this value model's spec names")
     train_part, held_part = windows.split()
     index, held = window_subset(train_part, spec.windows), window_subset(held_part, VALIDATION_WINDOWS)
-    targets = window_targets(windows, spec.formulas, index, spec.recipe, of=spec.targets_of)
-    held_targets = window_targets(windows, spec.formulas, held, spec.recipe, of=spec.targets_of)
+    sources = [(windows, index)]
+    if extra_demos is not None:  # the rollouts' windows, normalised as the policy's, all in training
+        extra = PolicyWindows(extra_demos, task.horizon, task.n_obs_steps, task.n_action_steps, windows.normalizer)
+        sources.append((extra, window_subset(np.arange(len(extra)), spec.windows)))
+    train_sources = [(w, i, window_targets(w, spec.formulas, i, spec.recipe, of=spec.targets_of)) for w, i in sources]
+    held_sources = [(windows, held, window_targets(windows, spec.formulas, held, spec.recipe, of=spec.targets_of))]
+    targets = np.concatenate([values for _, _, values in train_sources])
     graph = model.graphs(spec.formulas)
 
-    def batches(idx: np.ndarray, values: np.ndarray):
+    def batches(sources: list[tuple[PolicyWindows, np.ndarray, np.ndarray]]):
+        bounds = np.cumsum([0] + [len(idx) for _, idx, _ in sources])
+
         def draw(rng: np.random.Generator, size: int):
-            w, k = rng.integers(len(idx), size=size), rng.integers(values.shape[1], size=size)
-            actions, condition = windows.batch(idx[w])
-            return actions, condition, graph, torch.from_numpy(k), torch.from_numpy(values[w, k])
+            w, k = rng.integers(bounds[-1], size=size), rng.integers(len(spec.formulas), size=size)
+            parts = []
+            for j, (wins, idx, values) in enumerate(sources):  # each source's rows, in draw order
+                rows = np.flatnonzero((w >= bounds[j]) & (w < bounds[j + 1]))
+                if len(rows) == 0:
+                    continue
+                local = w[rows] - bounds[j]
+                parts.append((*wins.batch(idx[local]), k[rows], values[local, k[rows]]))
+            actions, condition = torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts])
+            chosen = np.concatenate([p[2] for p in parts])
+            return actions, condition, graph, torch.from_numpy(chosen), torch.from_numpy(np.concatenate([p[3] for p in parts]))
         return draw
 
-    state = train(model, batches(index, targets), lambda m, batch, gen: m.loss(batch, gen), spec.train,
+    state = train(model, batches(train_sources), lambda m, batch, gen: m.loss(batch, gen), spec.train,
                   folder / "train.pt", seed=seeds.stream(spec.seed, "train", "value-pusht", spec.task),
-                  meta={"model": identity}, held_out=batches(held, held_targets), progress=progress)
+                  meta={"model": identity}, held_out=batches(held_sources), progress=progress)
     with verified_file(folder / "model.pt") as tmp:
         torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
                     "held_out_losses": state["held_out_losses"], "steps_per_second": state["steps_per_second"],

@@ -32,6 +32,7 @@ PUSHT_NAMES = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_author
                "ltldog_r_actions_select": "the same, best of 3 by its value (ours)",
                "ltldog_r_select": "LTLDoG-R, best of 3 by its value (ours)",
                "ltldog_r_margin": "LTLDoG-R guiding to a value margin of 0.3 (ours)",
+               "ltldog_r_guided_data": "LTLDoG-R, its value model also trained on LTLDoG-S's plans (ours)",
                "ltldog_s_replan": "LTLDoG-S closed loop (ours)", "ltldog_r_replan": "LTLDoG-R closed loop (ours)",
                "ltldog_r_margin_replan": "LTLDoG-R to a margin, closed loop (ours)"}
 

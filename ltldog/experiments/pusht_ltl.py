@@ -28,15 +28,14 @@ from ..data.windows import Normalizer
 from ..envs import pusht
 from ..guidance import PosteriorGuide
 from ..ltl import Always, And, Formula, Not, Prop, authors_formulas, check, evaluate
-from ..integrity import usable, verified_file
 from ..paths import artifacts
 from . import seeds
-from .configs import LearnedGuidanceConfig, config_hash
-from .pusht_policy import DiffusionPolicy, PlanSelection, run_episodes
+from .configs import LearnedGuidanceConfig, config_hash, for_maze
+from .pusht_policy import DiffusionPolicy, PlanSelection, cached_arrays, policy_folder, run_episodes
 from .pusht_replan import PushTReplan, progressed_episodes
 from .pusht_value import (PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec,
                           regressor_guide, value_score)
-from .artifacts import build_lock, try_lock
+from .artifacts import try_lock
 from .trials import cached_trials, group_rows
 
 PROPS = tuple(pusht.REGIONS)  # p0..p3
@@ -151,7 +150,7 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            # LTLDoG-R guiding each plan until its predicted value exceeds a margin, not 0 (the project's
            # variant; the margin chosen on the tuning starts, docs/pusht-ltl.md: 26% at 0, 40% at 0.3)
            ("ltldog_r_margin", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2, margin=0.3),
-           # LTLDoG-R's guide as the authors', its value model also trained on LTLDoG-S's plans (`GUIDED_ROLLOUTS`)
+           # LTLDoG-R's guide as the authors', its value model also trained on LTLDoG-S's plans (`GuidedRollouts`)
            ("ltldog_r_guided_data", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
 # the rollouts of `ltldog_r_guided_data`: LTLDoG-S (its Table IV settings) from 10 starts per training formula
 GUIDED_ROLLOUT_STARTS = {"h192": 10}
@@ -218,9 +217,6 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
 
 def _policy_identity(profile, task_name: str, seed: int) -> tuple[dict, int | None]:
     """(identity, sampling steps) of the profile's policy for `task_name`, without loading it."""
-    from .configs import for_maze
-    from .pusht_policy import policy_folder
-
     return policy_folder(profile, task_name, seed)[1], for_maze(profile.policy, task_name).sampling_steps
 
 
@@ -240,18 +236,10 @@ def guided_rollouts(policy: DiffusionPolicy, rollouts: GuidedRollouts, formulas:
     under `<artifacts>/rollouts`, as a demonstrations dict ("state", "action", "episode_ends":
     `PolicyWindows` reads it) with the episodes' "formula", "sat_exact" and the cache "key"."""
     key = rollouts_key((policy.identity, policy.sampling_steps), rollouts, formulas, seed)
-    path = artifacts() / "rollouts" / f"pusht-guided-{key}.npz"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with build_lock(path):
-        if not usable(path, then="stepping the episodes again"):
-            run = episode_trials(policy, formulas, rollouts.seeds(), guidance=rollouts.guidance,
-                                 seed=seeds.stream(seed, "noise", "pusht", "guided-rollouts"), progress=progress,
-                                 keep=("states", "actions"))
-            with verified_file(path) as tmp:
-                with open(tmp, "wb") as fh:
-                    np.savez(fh, **{k: run[k] for k in ROLLOUT_KEYS})
-        with np.load(path, allow_pickle=False) as z:
-            run = {k: z[k] for k in ROLLOUT_KEYS}
+    run = cached_arrays(artifacts() / "rollouts" / f"pusht-guided-{key}.npz", ROLLOUT_KEYS,
+                        lambda: episode_trials(policy, formulas, rollouts.seeds(), guidance=rollouts.guidance,
+                                               seed=seeds.stream(seed, "noise", "pusht", "guided-rollouts"),
+                                               progress=progress, keep=("states", "actions")))
     states, actions = run["states"][:, :-1], run["actions"]  # the state before each action
     n, steps = actions.shape[:2]
     return {"state": states.reshape(-1, states.shape[-1]), "action": actions.reshape(-1, actions.shape[-1]),
@@ -496,13 +484,9 @@ def trial_set(profile, name: str, *, reading: str = "intended", n_starts: int | 
 
 def set_trials_path(profile, trial: TrialSet, method: str, seed: int = 0):
     """`trials_path` of `method` on `trial` at `profile`, without loading the policy."""
-    from .configs import for_maze
-    from .pusht_policy import policy_folder
-
     guidance = pusht_guidance(method, profile, trial.task, trial.training, seed)
-    return trials_path(policy_folder(profile, trial.task, seed)[1], for_maze(profile.policy, trial.task).sampling_steps,
-                       method, guidance, trial.formulas, trial.starts, set_name=trial.name, seed=seed,
-                       part_formulas=trial.parts(method))
+    return trials_path(*_policy_identity(profile, trial.task, seed), method, guidance, trial.formulas, trial.starts,
+                       set_name=trial.name, seed=seed, part_formulas=trial.parts(method))
 
 
 def set_trials(profile, trial: TrialSet, method: str, seed: int = 0, *, device: str | torch.device = "cpu",

@@ -251,17 +251,23 @@ def cached_episodes(policy: DiffusionPolicy, seeds: Sequence[int], *, seed: int 
         raise ValueError("cached_episodes: the policy has no cache identity (build it with ensure_policy)")
     key = config_hash({"policy": policy.identity, "sampling_steps": policy.sampling_steps,
                        "starts": [int(s) for s in seeds], "seed": seed})
-    path = artifacts() / "rollouts" / f"pusht-{key}.npz"
+    return cached_arrays(artifacts() / "rollouts" / f"pusht-{key}.npz", EPISODE_KEYS,
+                         lambda: run_episodes(policy, seeds, seed=seed, progress=progress))
+
+
+def cached_arrays(path, keys: Sequence[str], make: Callable[[], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The arrays `keys` of `make()` (stepped episodes), stored at `path` (.npz, written whole)
+    the first time and read from it after."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with build_lock(path):
         if not usable(path, then="stepping the episodes again"):
-            run = run_episodes(policy, seeds, seed=seed, progress=progress)
+            run = make()
             with verified_file(path) as tmp:
                 with open(tmp, "wb") as fh:
-                    np.savez(fh, **{k: run[k] for k in EPISODE_KEYS})
+                    np.savez(fh, **{k: run[k] for k in keys})
         with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in EPISODE_KEYS}
+            return {k: z[k] for k in keys}
 
 
 __all__ = ["H16", "H192", "PUSHT_FIELDS", "TASKS", "DiffusionPolicy", "PlanSelection", "PushTTask", "build_policy_diffusion",
-           "cached_episodes", "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]
+           "cached_arrays", "cached_episodes", "ensure_policy", "policy_folder", "policy_loss", "reward", "run_episodes", "start_snapshots", "world_states"]

@@ -36,6 +36,18 @@ def test_windows_pad_at_episode_edges_and_never_span_two_episodes(demos):
     assert w.episode_of[train].max() < w.episode_of[held].min()
 
 
+def test_first_starts_keeps_each_episodes_first_windows_and_the_normaliser(demos):
+    every = PolicyWindows(demos, horizon=16, n_obs_steps=2, n_action_steps=8)
+    first = PolicyWindows(demos, horizon=16, n_obs_steps=2, n_action_steps=8, first_starts=3)
+    begins = np.concatenate([[0], demos["episode_ends"][:-1]])
+    assert len(first) == 3 * len(begins)  # every base episode is longer than 3 windows
+    assert np.array_equal(first.rows[:, 2] - first.rows[:, 0], np.tile([-1, 0, 1], len(begins)))
+    assert {tuple(r) for r in first.rows} <= {tuple(r) for r in every.rows}
+    np.testing.assert_array_equal(first.normalizer.state_dict()["low"], every.normalizer.state_dict()["low"])
+    with pytest.raises(ValueError, match="first_starts"):
+        PolicyWindows(demos, horizon=16, n_obs_steps=2, n_action_steps=8, first_starts=0)
+
+
 def tiny_policy(task: PushTTask, demos) -> DiffusionPolicy:
     torch.manual_seed(0)
     net = ConditionalUnet1D(action_dim=2, global_cond_dim=task.n_obs_steps * 20, down_dims=(8, 16, 32),

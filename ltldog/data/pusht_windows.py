@@ -25,17 +25,23 @@ class PolicyWindows:
     """Windows of a loaded replay buffer (`ltldog.data.pusht.load_demos`)."""
 
     def __init__(self, demos: dict[str, np.ndarray], horizon: int, n_obs_steps: int, n_action_steps: int,
-                 normalizer: Normalizer | None = None) -> None:
+                 normalizer: Normalizer | None = None, first_starts: int | None = None) -> None:
+        """`first_starts` (the project's option; None: every start, the authors'): only the
+        windows that begin at one of each episode's first `first_starts` starts (the padded
+        ones first), the starts an open-loop plan from an episode's first step is asked about."""
         if n_obs_steps < 1 or n_obs_steps > horizon:
             raise ValueError(f"n_obs_steps must lie in [1, horizon={horizon}], got {n_obs_steps}")
+        if first_starts is not None and first_starts < 1:
+            raise ValueError(f"first_starts must be None or >= 1, got {first_starts}")
         self.horizon, self.n_obs_steps = horizon, n_obs_steps
         self.data = np.concatenate([demos["action"], lowdim_obs(demos["state"])], axis=1)  # (N, 22)
         self.normalizer = normalizer or Normalizer.fit(self.data, PUSHT_FIELDS)
         ends = np.asarray(demos["episode_ends"])
         begins = np.concatenate([[0], ends[:-1]])
         pad_before, pad_after = n_obs_steps - 1, n_action_steps - 1
-        rows = [(b, e, s) for k, (b, e) in enumerate(zip(begins, ends))
-                for s in range(b - pad_before, e - horizon + pad_after + 1)]
+        last = (lambda b, e: e - horizon + pad_after) if first_starts is None else (
+            lambda b, e: min(e - horizon + pad_after, b - pad_before + first_starts - 1))
+        rows = [(b, e, s) for b, e in zip(begins, ends) for s in range(b - pad_before, last(b, e) + 1)]
         if not rows:
             raise ValueError(f"no episode is long enough for windows of {horizon} steps")
         self.rows = np.array(rows, dtype=np.int64)  # (episode begin, episode end, window start)

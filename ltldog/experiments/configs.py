@@ -134,7 +134,9 @@ class PolicyConfig:
     a dict. The authors': down_dims (256, 512, 1024), 256-d embedding, 100 steps for H16 and
     256 for H192, all of them sampled (reference/official-code.md §7). `demos`: the
     demonstration set trained on (`ltldog.data.pusht.DEMO_SETS` name or a path, per task where
-    a dict); the authors train on their augmented set."""
+    a dict); the authors train on their augmented set. `first_starts` (the project's option;
+    None: the authors' every window): train only on windows that begin at one of each
+    episode's first `first_starts` starts (`PolicyWindows`)."""
     demos: str | dict[str, str] = "augmented"
     down_dims: tuple[int, ...] = (256, 512, 1024)
     kernel: int = 5
@@ -142,6 +144,7 @@ class PolicyConfig:
     step_embed_dim: int = 256
     n_diffusion_steps: int | dict[str, int] = field(default_factory=lambda: {"h16": 100, "h192": 256})
     sampling_steps: int | None | dict[str, int | None] = None
+    first_starts: int | None | dict[str, int | None] = field(default=None, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,8 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
     final = folder / "model.pt"
     with build_lock(folder):
         if not usable(final) and not (shipped.enabled() and shipped.restore(folder)):
-            windows = PolicyWindows(load_demos(demos or config.demos), task.horizon, task.n_obs_steps, task.n_action_steps)
+            windows = PolicyWindows(load_demos(demos or config.demos), task.horizon, task.n_obs_steps,
+                                    task.n_action_steps, first_starts=config.first_starts)
             train_index, held_out = windows.split()
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
             tc, meta = for_maze(profile.policy_train, task_name), {"model": identity}

@@ -39,9 +39,10 @@ class PolicyWindows:
         ends = np.asarray(demos["episode_ends"])
         begins = np.concatenate([[0], ends[:-1]])
         pad_before, pad_after = n_obs_steps - 1, n_action_steps - 1
-        last = (lambda b, e: e - horizon + pad_after) if first_starts is None else (
-            lambda b, e: min(e - horizon + pad_after, b - pad_before + first_starts - 1))
-        rows = [(b, e, s) for b, e in zip(begins, ends) for s in range(b - pad_before, last(b, e) + 1)]
+        last = ends - horizon + pad_after  # each episode's last window start
+        if first_starts is not None:
+            last = np.minimum(last, begins - pad_before + first_starts - 1)
+        rows = [(b, e, s) for b, e, t in zip(begins, ends, last) for s in range(b - pad_before, t + 1)]
         if not rows:
             raise ValueError(f"no episode is long enough for windows of {horizon} steps")
         self.rows = np.array(rows, dtype=np.int64)  # (episode begin, episode end, window start)

@@ -8,6 +8,7 @@ to the observations it pins, e.g. {0: start (B, obs_dim), H - 1: goal (B, obs_di
 from __future__ import annotations
 
 import copy
+from typing import Callable
 
 import torch
 from torch import nn
@@ -102,31 +103,43 @@ class GaussianDiffusion(nn.Module):
         """Sample q(x_t | x_0)."""
         return q_sample(x0, t, noise, self.sqrt_alphas_cumprod, self.sqrt_one_minus_alphas_cumprod)
 
-    def loss(self, x0: torch.Tensor, cond: Cond, generator: torch.Generator | None = None) -> torch.Tensor:
-        """MSE of the denoiser at a uniform random step; x0 (B, H, transition)."""
+    def loss(self, x0: torch.Tensor, cond: Cond, generator: torch.Generator | None = None,
+             penalty: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None) -> torch.Tensor:
+        """MSE of the denoiser at a uniform random step; x0 (B, H, transition). `penalty`
+        (x0_estimate, t) -> (B,), if given, is added (its batch mean) on the network's
+        unclipped estimate of x0 at those steps (e.g. `WallPenalty`)."""
         B = x0.shape[0]
         t = torch.randint(0, self.n_diffusion_steps, (B,), device=x0.device, generator=generator)
         noise = torch.randn(x0.shape, device=x0.device, generator=generator)
         x_t = apply_conditioning(self.q_sample(x0, t, noise), cond, self.action_dim)
         out = self.model(x_t, t)
         if self.prediction == "epsilon":
-            return nn.functional.mse_loss(out, noise)
-        if self.prediction == "v":
+            mse = nn.functional.mse_loss(out, noise)
+        elif self.prediction == "v":
             v = (extract(self.sqrt_alphas_cumprod, t, x0.shape) * noise
                  - extract(self.sqrt_one_minus_alphas_cumprod, t, x0.shape) * x0)
-            return nn.functional.mse_loss(out, v)
-        return nn.functional.mse_loss(apply_conditioning(out, cond, self.action_dim), x0)
+            mse = nn.functional.mse_loss(out, v)
+        else:
+            mse = nn.functional.mse_loss(apply_conditioning(out, cond, self.action_dim), x0)
+        if penalty is None:
+            return mse
+        return mse + penalty(self.x0_of(out, x_t, t), t).mean()
 
     # --- reverse process -------------------------------------------------------------------
+    def x0_of(self, out: torch.Tensor, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """The estimate of x_0 that the network's output `out` at x_t, steps t (B,) stands for
+        (unclipped)."""
+        if self.prediction == "epsilon":
+            return (extract(self.sqrt_recip_alphas_cumprod, t, x_t.shape) * x_t
+                    - extract(self.sqrt_recipm1_alphas_cumprod, t, x_t.shape) * out)
+        if self.prediction == "v":
+            return (extract(self.sqrt_alphas_cumprod, t, x_t.shape) * x_t
+                    - extract(self.sqrt_one_minus_alphas_cumprod, t, x_t.shape) * out)
+        return out
+
     def predict_x0(self, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """The denoiser's estimate of x_0 from x_t at steps t (B,), clipped to [-1, 1]."""
-        out = self.model(x_t, t)
-        if self.prediction == "epsilon":
-            out = (extract(self.sqrt_recip_alphas_cumprod, t, x_t.shape) * x_t
-                   - extract(self.sqrt_recipm1_alphas_cumprod, t, x_t.shape) * out)
-        elif self.prediction == "v":
-            out = (extract(self.sqrt_alphas_cumprod, t, x_t.shape) * x_t
-                   - extract(self.sqrt_one_minus_alphas_cumprod, t, x_t.shape) * out)
+        out = self.x0_of(self.model(x_t, t), x_t, t)
         return out.clamp(-1.0, 1.0) if self.clip_denoised else out
 
     def step(self, x_t: torch.Tensor, x0: torch.Tensor, t: int, s: int, *, eta: float = 1.0,

@@ -1,4 +1,4 @@
-"""Does a wall penalty in the training loss (`ltldog.models.wall_penalty`) take the shipped
+"""Does a wall penalty in the training loss (`ltldog.experiments.wall_penalty`) take the shipped
 Medium / Large planners' unguided plans out of the walls? Fine-tunes the laptop planner from
 its shipped EMA weights (a fresh Adam, the rate falling linearly to zero) with each penalty
 weight (0: the same fine-tune without it, the control), then checks 100 random starts.
@@ -26,7 +26,7 @@ from ltldog.experiments.planner import build_diffusion, ensure_planner, planner_
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.train import diffusion_loss, train, window_batches
 from ltldog.models.loading import load_weights
-from ltldog.models.wall_penalty import WallPenalty
+from ltldog.experiments.wall_penalty import WallPenalty
 from ltldog.paths import artifacts
 
 

@@ -3,10 +3,10 @@ import pytest
 import torch
 
 from ltldog.envs import maze2d
-from ltldog.experiments.maze_planning import random_starts, wall_depth
+from ltldog.experiments.maze_planning import random_starts, upsample_plans, wall_depth
 from ltldog.models.diffusion import GaussianDiffusion, apply_conditioning
 from ltldog.models.temporal import TemporalUnet
-from ltldog.models.wall_penalty import WallPenalty
+from ltldog.experiments.wall_penalty import WallPenalty
 
 LOW, HIGH = np.array([-4.0, -4.0]), np.array([4.0, 4.0])
 
@@ -27,7 +27,7 @@ def test_the_deepest_point_is_the_checks_wall_depth():
     plans = starts[:, None, :2] + np.cumsum(rng.normal(0, 0.6, (16, 6, 2)), axis=1)  # random walks, many through walls
     plans = np.concatenate([starts[:, None, :2], plans], 1)
     pen = penalty(maze, subdivisions=64)
-    deepest = pen.depth(pen.path(torch.as_tensor(plans, dtype=torch.float32))).clamp(min=0).max(1).values
+    deepest = pen.depth(upsample_plans(torch.as_tensor(plans, dtype=torch.float32), 64)).clamp(min=0).max(1).values
     reference = wall_depth(maze, plans, spacing=0.01)
     assert (reference > 0.1).sum() >= 4 and (reference == 0).sum() >= 1  # both kinds of plan are there
     np.testing.assert_allclose(deepest.numpy(), reference, atol=0.02)

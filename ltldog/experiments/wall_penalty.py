@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from ..envs.maze2d import Maze
+from .maze_planning import upsample_plans
 
 
 class WallPenalty(nn.Module):
@@ -26,26 +27,19 @@ class WallPenalty(nn.Module):
         super().__init__()
         if weight < 0 or subdivisions < 1:
             raise ValueError(f"WallPenalty needs weight >= 0 and subdivisions >= 1, got {weight}, {subdivisions}")
-        self.position, self.weight = position, weight
+        self.position, self.weight, self.subdivisions = position, weight, subdivisions
         centres = np.array([maze.cell_to_xy(i, j) for i, j in maze.free_cells], dtype=np.float32)
         self.register_buffer("centres", torch.from_numpy(centres))  # (M, 2), cells of side 1
         self.register_buffer("low", torch.as_tensor(np.asarray(low), dtype=torch.float32))
         self.register_buffer("high", torch.as_tensor(np.asarray(high), dtype=torch.float32))
         self.register_buffer("abar", alphas_cumprod.detach().float().clone())
-        self.register_buffer("fractions", torch.arange(subdivisions, dtype=torch.float32) / subdivisions)
 
     def depth(self, xy: torch.Tensor) -> torch.Tensor:
         """(..., 2) world points -> (...) distance to the nearest free cell (0 inside one)."""
         gap = ((xy[..., None, :] - self.centres).abs() - 0.5).clamp(min=0)
         return (gap.square().sum(-1) + 1e-12).sqrt().min(-1).values - 1e-6
 
-    def path(self, xy: torch.Tensor) -> torch.Tensor:
-        """(B, H, 2) knots -> (B, (H - 1) * subdivisions + 1, 2) points along the path."""
-        step = xy[:, 1:] - xy[:, :-1]
-        inner = xy[:, :-1, None] + self.fractions[:, None] * step[:, :, None]
-        return torch.cat([inner.flatten(1, 2), xy[:, -1:]], 1)
-
     def forward(self, x0: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         u = x0[..., self.position].float()
         xy = (u + 1) / 2 * (self.high - self.low) + self.low
-        return self.weight * self.abar[t] * self.depth(self.path(xy)).clamp(min=0).mean(1)
+        return self.weight * self.abar[t] * self.depth(upsample_plans(xy, self.subdivisions)).clamp(min=0).mean(1)

@@ -5,11 +5,12 @@ the Table III formulas).
 
     python benchmarks/generalisation_variants.py [--profile laptop] [--maze umaze]
         [--methods diffuser ltldog_r ltldog_r_posterior] [--value-train F=V ...] [--value F=V ...]
-        [--posterior F=V ...]
+        [--posterior F=V ...] [--generalisation F=V ...]
 
 e.g. `--value-train bf16=0` trains the value models in fp32 (another cache key: about 2x faster
 on a CPU without bf16 instructions, benchmarks/README.md) and `--value model_seed=1` another
-training of each value model (its initial weights and batches) on the same targets. Value models
+training of each value model (its initial weights and batches) on the same targets; `--generalisation "train_shapes=('until','sequence','visit_all','precedence')"` another
+training mixture (the held-out sets stay those of their shapes). Value models
 missing from the cache are trained first (one thread: set OMP_NUM_THREADS).
 """
 from __future__ import annotations
@@ -52,9 +53,11 @@ def main() -> None:
     ap.add_argument("--value-train", nargs="*", default=[], help="value-model training fields, e.g. bf16=0")
     ap.add_argument("--value", nargs="*", default=[], help="value-model fields, e.g. model_seed=1")
     ap.add_argument("--posterior", nargs="*", default=[], help="LTLDoG-S fields (ltldog_r_posterior reads them)")
+    ap.add_argument("--generalisation", nargs="*", default=[], help="protocol fields, e.g. train_shapes=(...)")
     args = ap.parse_args()
     profile = get_profile(args.profile).override(value_train=fields(args.value_train), value=fields(args.value),
-                                                 posterior=fields(args.posterior))
+                                                 posterior=fields(args.posterior),
+                                                 generalisation=fields(args.generalisation))
     tic = time.perf_counter()
     result = table(generalisation_trials(Run(profile, progress=False), args.maze, args.methods))
     pd.set_option("display.width", 200)

@@ -44,3 +44,15 @@ def test_shape_errors_say_what_is_wrong():
         shape_set("avoid_until", ["p0", "p1"], 100, 0)
     with pytest.raises(ValueError, match="needs 3 distinct"):
         shape_set("avoid_sequence", ["p0", "p1"], 1, 0)
+
+
+def test_precedence_forbids_b_before_the_first_a_and_nothing_else():
+    f = SHAPES["precedence"][1](["p0", "p1"])  # p1 only strictly after a first p0
+    traces = {"p1 first": [["p1"], ["p0"]], "p0 first": [["p0"], ["p1"]], "together": [["p0", "p1"]],
+              "neither": [[], []], "p0 only": [[], ["p0"]], "p1 only": [[], ["p1"]]}
+    labels = np.array([[[p in step for p in ["p0", "p1"]] for step in t + [[]] * (2 - len(t))]
+                       for t in traces.values()])
+    got = dict(zip(traces, check([f] * len(traces), labels, ["p0", "p1"]).tolist()))
+    assert got == {"p1 first": False, "p0 first": True, "together": False, "neither": True,
+                   "p0 only": True, "p1 only": False}
+    assert S.Always not in {type(g) for g in f.subformulas()}

@@ -12,6 +12,8 @@ template (LTL2Action's Until_1_2_1_1):
     always_not      G !a, G (!a & !b)
     reach_avoid     G !a & F b
     avoid_sequence  G !a & F(b & F c)
+    precedence      !(!a U b), !(!a U b) & !(!c U d): b only strictly after a first a (Dwyer's
+                    precedence; Not over Until, no G)
 
 `until_form(f)` rewrites F, G, W and R into Until, Not and true (`F x = true U x`,
 `G x = !(true U !x)`, `a W b = (a U b) | G a`, `a R b = !(!a U !b)`): the same formula, written
@@ -55,6 +57,7 @@ SHAPES: dict[str, tuple[tuple[int, ...], Callable[[list[str]], Formula]]] = {
     "always_not": ((1, 2), lambda p: Always(_conj([Not(Prop(x)) for x in p]))),
     "reach_avoid": ((2,), lambda p: And(Always(Not(Prop(p[0]))), Eventually(Prop(p[1])))),
     "avoid_sequence": ((3,), lambda p: And(Always(Not(Prop(p[0]))), _seq(p[1:]))),
+    "precedence": ((2, 4), lambda p: _conj([Not(Until(Not(Prop(a)), Prop(b))) for a, b in zip(p[::2], p[1::2])])),
 }
 
 

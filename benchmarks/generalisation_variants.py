@@ -9,9 +9,10 @@ the Table III formulas).
 
 e.g. `--value-train bf16=0` trains the value models in fp32 (another cache key: about 2x faster
 on a CPU without bf16 instructions, benchmarks/README.md) and `--value model_seed=1` another
-training of each value model (its initial weights and batches) on the same targets; `--generalisation "train_shapes=('until','sequence','visit_all','precedence')"` another
-training mixture (the held-out sets stay those of their shapes). Value models
-missing from the cache are trained first (one thread: set OMP_NUM_THREADS).
+training of each value model (its initial weights and batches) on the same targets;
+`--generalisation "train_shapes=('until','sequence','visit_all','precedence')"` another
+training mixture (the held-out sets stay those of their shapes). Value models missing from the
+cache are trained first (one thread: set OMP_NUM_THREADS).
 """
 from __future__ import annotations
 

@@ -30,7 +30,9 @@ device = "cpu"  # where plans are sampled, e.g. "cuda"
 maze = "umaze"
 methods = ["diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form"]
 # also possible: "ltldog_r_posterior" (the mixture's value model in LTLDoG-S's posterior form),
-# "ltldog_r_until_form_posterior" (the Until-form model in that form)
+# "ltldog_r_until_form_posterior" (the Until-form model in that form), "ltldog_r_compositional" and
+# "ltldog_r_compositional_posterior" (a value model of the mixture's temporal atoms, each formula
+# read as the exact Boolean combination of its atoms' values, in either form)
 
 # %%
 from ltldog.experiments.parameters import check_parameters

@@ -71,3 +71,20 @@ def test_the_build_jobs_make_the_value_models_the_protocol_reads():
     for job, method in [("mixture:umaze", "ltldog_r"), ("mixture_until:umaze", "ltldog_r_until_form")]:
         read = value_model_folder(guidance(method, profile, task).value_model)[0] / "model.pt"
         assert build.artifact_path(profile, job) == read, job
+
+
+def test_the_compositional_variant_learns_the_mixture_s_atoms_and_covers_the_held_out_shapes():
+    from ltldog.experiments.configs import as_data
+    from ltldog.experiments.methods import guidance
+    from ltldog.ltl.compose import atoms_of
+
+    profile = get_profile("laptop")
+    mixture, sets = shape_sets(profile, maze2d.make("umaze"))
+    task = Task("umaze", "ltl", tuple(mixture))
+    composed = guidance("ltldog_r_compositional", profile, task)
+    assert composed.compositional and "compositional" not in as_data(guidance("ltldog_r", profile, task))
+    assert list(composed.value_model.targets.formulas) == atoms_of(mixture)
+    assert guidance("ltldog_r_compositional_posterior", profile, task).value_model == composed.value_model
+    learnt = set(atoms_of(mixture))  # the G shapes' atoms are F's of the visit-all mixture
+    for shape in ("always_not", "reach_avoid"):
+        assert set(atoms_of(sets[f"held_out:{shape}"])) <= learnt, shape

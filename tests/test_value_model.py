@@ -9,9 +9,10 @@ from ltldog.envs import maze2d
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.configs import LearnedGuidanceConfig, TargetRecipe
 from ltldog.experiments.value_model import (
-    Task, compute_targets, ensure_value_model, learned_guides, noisy_value_fn, validate, value_model_folder,
+    Task, composed_value_fn, compute_targets, ensure_value_model, learned_guides, noisy_value_fn, validate, value_model_folder,
     value_model_spec, window_subset)
-from ltldog.ltl import check, formula_set
+from ltldog.ltl import check, formula_set, parse
+from ltldog.ltl.shapes import shape_set
 
 UMAZE = maze2d.make("umaze")
 PROPS = list(UMAZE.regions)
@@ -66,8 +67,40 @@ def test_ensure_value_model_trains_once_and_feeds_the_guide(kind, tmp_path, monk
     windows = WindowDataset(generate(UMAZE, 6000, seed=1, progress=False), UMAZE, profile.knots("umaze"), 4)
     report = validate(model, windows, UMAZE, formulas, window_subset(windows.split()[1], 20), [0, 5])
     assert [r["t"] for r in report] == [0, 5] and all(0 <= r["sign_accuracy"] <= 1 for r in report)
+    assert all(0 <= r["balanced_accuracy"] <= 1 or np.isnan(r["balanced_accuracy"]) for r in report)
     assert all(r["n"] == 20 * 6 for r in report) and (("mse" in report[0]) == (kind == "regressor"))
     assert type(guide).__name__ == ("ClassifierGuide" if kind == "classifier" else "RegressorGuide")
+    composed = ["G !p0 & F p1", "!p2 U p3", "G (!p1 & !p4)"]
+    _composed_reading_is_the_atoms_exactly_combined(model, [parse(f) for f in composed])
+    model.net = _Constant(model.net)  # predicts "satisfied" everywhere: balanced accuracy 0.5
+    mixed = formulas + shape_set("always_not", PROPS, 6, seed=0)  # mostly false and mostly true
+    for row in validate(model, windows, UMAZE, mixed, window_subset(windows.split()[1], 20), [0]):
+        assert row["sign_accuracy"] == pytest.approx(row["positive_share"])
+        assert 0 < row["positive_share"] < 1 and row["balanced_accuracy"] == pytest.approx(0.5)
+
+
+def _composed_reading_is_the_atoms_exactly_combined(model, formulas):
+    atoms = [parse(a) for a in ("F p0", "F p1", "!p2 U p3", "F p4")]
+    x, t = torch.randn(6, 16, 6), torch.tensor([0, 3, 5, 1, 2, 4])
+    rows = torch.tensor([0, 1, 2, 2, 1, 0])
+    plain = noisy_value_fn(model, atoms, PROPS)
+    v = {a: plain(x, t, torch.full((6,), k)) for k, a in enumerate(atoms)}
+    expected = torch.stack([torch.minimum(-v[atoms[0]], v[atoms[1]]), v[atoms[2]],
+                            torch.minimum(-v[atoms[1]], -v[atoms[3]])])[rows, torch.arange(6)]
+    x.requires_grad_(True)
+    got = composed_value_fn(model, formulas, PROPS)(x, t, rows)
+    torch.testing.assert_close(got, expected)
+    (grad,) = torch.autograd.grad(got.sum(), x)
+    assert torch.isfinite(grad).all() and grad.abs().sum() > 0
+
+
+class _Constant(torch.nn.Module):
+    def __init__(self, net):
+        super().__init__()
+        self.formula = net.formula
+
+    def forward(self, x, t, formula_emb):
+        return torch.ones(len(x))
 
 
 def test_a_trained_regressor_guide_raises_the_true_value(tmp_path):

@@ -19,6 +19,9 @@ Until template only) plan the same starts with the same noise.
     ltldog_r_posterior     the mixture's value model read on the denoiser's clean plan (LTLDoG-S's form;
                            an option: `methods=[..., "ltldog_r_posterior"]`)
     ltldog_r_until_form_posterior   the Until-form model in that form (an option too)
+    ltldog_r_compositional  a value model of the mixture's temporal atoms, each formula read as the exact
+                           Boolean combination of its atoms' values (`ltldog.ltl.compose`; an option)
+    ltldog_r_compositional_posterior   that model in the posterior form (an option)
 """
 from __future__ import annotations
 
@@ -36,7 +39,8 @@ from .run import Run
 from .value_model import Task
 
 METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form")
-MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form", "ltldog_r_posterior", "ltldog_r_until_form_posterior")  # guided by the shape mixture's models
+MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form", "ltldog_r_posterior", "ltldog_r_until_form_posterior",
+                   "ltldog_r_compositional", "ltldog_r_compositional_posterior")  # guided by the shape mixture's models
 
 
 def shape_sets(profile: Profile, maze: Maze, seed: int = 0) -> tuple[list[Formula], dict[str, list[Formula]]]:

@@ -17,6 +17,7 @@ import torch
 
 from ..guidance import CBFGuide, PosteriorGuide, refine, square_barrier
 from ..ltl import Formula, check, evaluate
+from ..ltl.compose import atoms_of
 from .configs import CBFConfig, LearnedGuidanceConfig
 from .planner import GuideFactory, Planner, RefinerFactory, Selection
 from .profiles import Profile
@@ -39,6 +40,7 @@ class Method:
     trace: str = "knots"  # LTLDoG-S: what the value reads (Planner.formula_value); past knots, to posterior.trace_margin
     through_denoiser: bool = False  # LTLDoG-R: the value model reads the predicted clean plan (the project's variant)
     select: bool = False  # LTLDoG-S: best of posterior.candidates plans by their predicted execution (the project's)
+    compositional: bool = False  # LTLDoG-R: the value model learns the formulas' temporal atoms, read exactly combined
 
 
 METHODS = {m.name: m for m in (
@@ -58,6 +60,9 @@ METHODS = {m.name: m for m in (
     # LTLDoG-R's value model in LTLDoG-S's posterior form: read at t = 0 on the denoiser's x0 (not in the paper)
     Method("ltldog_r_posterior", "regressor", through_denoiser=True),
     Method("ltldog_r_until_form_posterior", "regressor", graph_form="until", through_denoiser=True),  # both
+    # the value model of the formulas' temporal atoms, combined by their exact Boolean skeleton (not in the paper)
+    Method("ltldog_r_compositional", "regressor", compositional=True),
+    Method("ltldog_r_compositional_posterior", "regressor", compositional=True, through_denoiser=True),
     Method("ltldog_s_path", "posterior", recompute=True, trace="path"),  # the path C1 is given (not in the paper)
     Method("ltldog_s_tracked", "posterior", recompute=True, trace="tracked"),  # what C1 will execute (not in the paper)
     Method("ltldog_s_path_replan", "posterior", recompute=True, trace="path", replan=True),
@@ -88,6 +93,7 @@ class PosteriorGuidance:
 class LearnedGuidance:
     guide: LearnedGuidanceConfig
     value_model: ValueModelSpec
+    compositional: bool = field(default=False, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -96,6 +102,7 @@ class LearnedPosteriorGuidance:
     as LTLDoG-S's (the recomputed variant's settings)."""
     posterior: PosteriorGuidance
     value_model: ValueModelSpec
+    compositional: bool = field(default=False, metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -124,11 +131,13 @@ def guidance(method: str, profile: Profile, task: Task, seed: int = 0) -> Guidan
         return PosteriorGuidance(p.scale_recompute if m.recompute else p.scale, p.n_guide_steps, p.t_stopgrad,
                                  m.recompute, m.semantics, m.refine, m.trace,
                                  0.0 if m.trace == "knots" else p.trace_margin, p.candidates if m.select else 1)
+    if m.compositional:  # the value model trains on the training formulas' atoms
+        task = Task(task.maze_name, task.regions, tuple(atoms_of(task.train_formulas)))
     spec = value_model_spec(profile, task, m.guide, seed, pool=m.pool, graph_form=m.graph_form)
     if m.through_denoiser:
         return LearnedPosteriorGuidance(PosteriorGuidance(p.scale_recompute, p.n_guide_steps, p.t_stopgrad, True,
-                                                          "learned", False), spec)
-    return LearnedGuidance(profile.learned, spec)
+                                                          "learned", False), spec, m.compositional)
+    return LearnedGuidance(profile.learned, spec, m.compositional)
 
 
 def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formula], *,
@@ -144,8 +153,9 @@ def method_guides(settings: Guidance, planner: Planner, formulas: Sequence[Formu
         return posterior_guides(planner, formulas, settings), (refiners(planner, formulas) if settings.refine else None)
     model = ensure_value_model(settings.value_model, progress=progress).to(planner.device)
     if isinstance(settings, LearnedPosteriorGuidance):
-        return learned_posterior_guides(model, planner.maze, formulas, settings.posterior), None
-    return learned_guides(model, planner.maze, formulas, settings.guide), None
+        return learned_posterior_guides(model, planner.maze, formulas, settings.posterior,
+                                        compositional=settings.compositional), None
+    return learned_guides(model, planner.maze, formulas, settings.guide, compositional=settings.compositional), None
 
 
 def method_selection(settings: Guidance, planner: Planner, formulas: Sequence[Formula]) -> Selection | None:
@@ -178,10 +188,12 @@ def posterior_guides(planner: Planner, formulas: Sequence[Formula], settings: Po
     return make
 
 
-def learned_posterior_guides(model, maze, formulas: Sequence[Formula], settings: PosteriorGuidance) -> GuideFactory:
+def learned_posterior_guides(model, maze, formulas: Sequence[Formula], settings: PosteriorGuidance, *,
+                             compositional: bool = False) -> GuideFactory:
     """`PosteriorGuide`s whose value is the value model's at t = 0 on the predicted clean plan."""
     def make(index: np.ndarray) -> PosteriorGuide:
-        return PosteriorGuide(clean_value_fn(model, [formulas[i] for i in index], list(maze.regions)),
+        return PosteriorGuide(clean_value_fn(model, [formulas[i] for i in index], list(maze.regions),
+                                             compositional=compositional),
                               scale=settings.scale, n_guide_steps=settings.n_guide_steps,
                               t_stopgrad=settings.t_stopgrad, recompute=settings.recompute)
     return make

@@ -25,6 +25,7 @@ from ..data.windows import ACTION_DIM, TRANSITION_DIM, WindowDataset, endpoint_c
 from ..envs import maze2d
 from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
+from ..ltl.compose import combine, decompose
 from ..ltl.shapes import GRAPH_FORMS
 from ..models.diffusion import apply_conditioning, noise_schedule, q_sample
 from ..models.loading import load_weights
@@ -286,31 +287,39 @@ def _cached_targets(path, shape: tuple[int, int], rebuild: str | None) -> np.nda
 @torch.no_grad()
 def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence[Formula],
              index: np.ndarray, steps: Sequence[int], *, seed: int = 0,
-             batch_size: int = 2048) -> list[dict]:
-    """Error of `model` on windows `index` x `formulas` at each diffusion step in `steps`.
+             batch_size: int = 2048, compositional: bool = False) -> list[dict]:
+    """Error of `model` on windows `index` x `formulas` at each diffusion step in `steps`, the
+    model read as the guide reads it (`compositional`: `composed_value_fn`).
 
     The windows are noised to step t as in training (start and goal re-applied). Rows:
     {"t", "mse" (regressor only), "sign_accuracy" (share of pairs whose predicted sign is the
-    target's), "positive_share" (of the targets), "n"}; the targets are `compute_targets`'.
+    target's), "balanced_accuracy" (the mean of the sign accuracies on satisfying and on violating
+    pairs: 0.5 for any constant guess), "positive_share" (of the targets), "n"}; the targets are
+    `compute_targets`'.
     """
     targets = compute_targets(dataset, maze, formulas, index, progress=False)  # the default recipe
-    embedding = model.net.formula(model.graphs(formulas, maze.regions))
+    value = (composed_value_fn if compositional else noisy_value_fn)(model, formulas, list(maze.regions))
     w, k = (a.ravel() for a in np.meshgrid(np.arange(len(index)), np.arange(len(formulas)), indexing="ij"))
     gen = torch.Generator().manual_seed(seed)
     rows = []
     for t in steps:
-        sq_err, agree = 0.0, 0
+        sq_err, agree, agree_pos = 0.0, 0, 0
         for lo in range(0, len(w), batch_size):
             ww, kk = w[lo : lo + batch_size], k[lo : lo + batch_size]
             x0 = torch.from_numpy(dataset.batch(index[ww]))
             tt = torch.full((len(ww),), int(t))
             x_t = model.noisy(x0, endpoint_conditions(x0), tt, torch.randn(x0.shape, generator=gen))
-            pred = model.net(x_t, tt, embedding[torch.from_numpy(kk)]).numpy()
+            pred = value(x_t, tt, torch.from_numpy(kk)).numpy()
             target = targets[ww, kk]
             sq_err += float(((pred - target) ** 2).sum())
             agree += int(((pred > 0) == (target > 0)).sum())
+            agree_pos += int(((pred > 0) & (target > 0)).sum())
+        n_pos = int((targets[w, k] > 0).sum())
+        recall_pos = agree_pos / n_pos if n_pos else float("nan")
+        recall_neg = (agree - agree_pos) / (len(w) - n_pos) if len(w) > n_pos else float("nan")
         row = {"t": int(t), "sign_accuracy": agree / len(w), "n": len(w),
-               "positive_share": float((targets > 0).mean())}  # a constant guess scores max(p, 1 - p)
+               "balanced_accuracy": float(np.nanmean([recall_pos, recall_neg])),
+               "positive_share": n_pos / len(w)}  # a constant guess scores max(p, 1 - p)
         if model.kind == "regressor":
             row["mse"] = sq_err / len(w)
         rows.append(row)
@@ -332,22 +341,58 @@ def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequen
     return value
 
 
-def clean_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
+def composed_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
+    """`noisy_value_fn`'s reading of each row's formula as the exact Boolean combination (min,
+    max, negation) of the model's values of its temporal atoms (`ltldog.ltl.compose`): the model
+    need only have learnt the atoms."""
+    parts = [decompose(f) for f in formulas]
+    if any(not atoms for _, atoms in parts):
+        raise ValueError(f"a constant formula has no atom to read: {[str(f) for f, (_, a) in zip(formulas, parts) if not a]}")
+    unique = list(dict.fromkeys(a for _, atoms in parts for a in atoms))
+    position = {a: k for k, a in enumerate(unique)}
+    width = max(len(atoms) for _, atoms in parts)
+    device = next(model.parameters()).device
+    # per formula its atoms' rows in `unique`, padded with its first atom (combine never reads the padding)
+    atom_rows = torch.tensor([[position[a] for a in atoms] + [position[atoms[0]]] * (width - len(atoms))
+                              for _, atoms in parts], device=device)
+    skeletons = list(dict.fromkeys(s for s, _ in parts))
+    skeleton_of = torch.tensor([skeletons.index(s) for s, _ in parts], device=device)
+    with torch.no_grad():
+        embedding = model.net.formula(model.graphs(unique, props).to(device))
+
+    def value(x_t: torch.Tensor, t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+        ids = atom_rows[rows]  # (B, width)
+        x = x_t.unsqueeze(1).expand(-1, width, *x_t.shape[1:]).reshape(-1, *x_t.shape[1:])
+        atom_values = model.net(x, t.repeat_interleave(width), embedding[ids.reshape(-1)]).view(len(rows), width)
+        out = torch.empty(len(rows), dtype=atom_values.dtype, device=atom_values.device)
+        kinds = skeleton_of[rows]
+        for k in kinds.unique().tolist():
+            mask = kinds == k
+            out[mask] = combine(skeletons[k], atom_values[mask])
+        return out
+
+    return value
+
+
+def clean_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str], *,
+                   compositional: bool = False):
     """`value_fn(x0, rows)` for PosteriorGuide: the value model at t = 0 (a clean plan)."""
-    noisy = noisy_value_fn(model, formulas, props)
+    noisy = (composed_value_fn if compositional else noisy_value_fn)(model, formulas, props)
     return lambda x0, rows: noisy(x0, torch.zeros(len(rows), dtype=torch.long, device=x0.device), rows)
 
 
-def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], settings: LearnedGuidanceConfig):
+def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], settings: LearnedGuidanceConfig, *,
+                   compositional: bool = False):
     """`guide(index)` factory (see `Planner.plan`): LTLDoG-R, or classifier guidance when the
-    model is a classifier, for per-row formulas."""
+    model is a classifier, for per-row formulas (`compositional`: read as `composed_value_fn`)."""
     from ..guidance import ClassifierGuide, RegressorGuide
 
     cls = ClassifierGuide if model.kind == "classifier" else RegressorGuide
     props = list(maze.regions)
+    value_fn = composed_value_fn if compositional else noisy_value_fn
 
     def make(index: np.ndarray):
-        return cls(noisy_value_fn(model, [formulas[i] for i in index], props), scale=settings.scale,
+        return cls(value_fn(model, [formulas[i] for i in index], props), scale=settings.scale,
                    n_guide_steps=settings.n_guide_steps, t_stopgrad=settings.t_stopgrad, margin=settings.margin)
 
     return make

@@ -7,8 +7,8 @@ the Table III formulas).
         [--methods diffuser ltldog_r ltldog_r_posterior] [--value-train F=V ...] [--value F=V ...]
         [--posterior F=V ...] [--generalisation F=V ...]
 
-e.g. `--value-train bf16=0` trains the value models in fp32 (another cache key: about 2x faster
-on a CPU without bf16 instructions, benchmarks/README.md) and `--value model_seed=1` another
+e.g. `--value-train steps=18000` trains the value models longer (the protocol's train in fp32,
+`generalisation.VALUE_TRAIN`, so `bf16=0` is the default here) and `--value model_seed=1` another
 training of each value model (its initial weights and batches) on the same targets;
 `--generalisation "train_shapes=('until','sequence','visit_all','precedence')"` another
 training mixture (the held-out sets stay those of their shapes). Value models missing from the

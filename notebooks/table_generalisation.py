@@ -20,7 +20,11 @@
 # variant rewrites every formula in Until, Not and true before encoding it (`G x = !(true U !x)`),
 # so that a held-out shape is written with operators it has seen (the `ltldog_r_posterior` option
 # reads the mixture's value model on the denoiser's predicted clean plan, its gradient taken
-# through the denoiser as LTLDoG-S's: the value model at t = 0, no retraining). Diffuser, LTLDoG-S and the
+# through the denoiser as LTLDoG-S's: the value model at t = 0, no retraining). The compositional
+# variant (`ltldog_r_compositional`, and in the posterior form `ltldog_r_compositional_posterior`)
+# trains the value model on the mixture's temporal atoms (`F a`, an Until, a sequence) and reads
+# each formula as the exact Boolean combination (min, max, negation) of its atoms' values, so
+# `G !a & F b` is `min(-v(F a), v(F b))` (`ltldog.ltl.compose`). Diffuser, LTLDoG-S and the
 # Table III value model plan the same starts with the same noise.
 
 # %% tags=["parameters"]
@@ -28,11 +32,10 @@ profile = "laptop"
 seed = 0
 device = "cpu"  # where plans are sampled, e.g. "cuda"
 maze = "umaze"
-methods = ["diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form"]
+methods = ["diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form",
+           "ltldog_r_compositional", "ltldog_r_compositional_posterior"]
 # also possible: "ltldog_r_posterior" (the mixture's value model in LTLDoG-S's posterior form),
-# "ltldog_r_until_form_posterior" (the Until-form model in that form), "ltldog_r_compositional" and
-# "ltldog_r_compositional_posterior" (a value model of the mixture's temporal atoms, each formula
-# read as the exact Boolean combination of its atoms' values, in either form)
+# "ltldog_r_until_form_posterior" (the Until-form model in that form)
 
 # %%
 from ltldog.experiments.parameters import check_parameters
@@ -51,7 +54,7 @@ from ltldog.experiments.report import cells, save_figure
 from ltldog.experiments.run import Run
 from ltldog.paths import RESULTS
 
-run = Run(get_profile(profile), seed=seed, device=device)
+run = Run(get_profile(profile), seed=seed, device=device)  # the protocol's value models train in fp32
 mixture, sets = shape_sets(run.profile, maze2d.make(maze), seed)
 pd.DataFrame([{"set": name, "formulas": len(fs), "example": str(fs[0])} for name, fs in sets.items()]
              + [{"set": "training mixture", "formulas": len(mixture), "example": str(mixture[-1])}])

@@ -62,15 +62,23 @@ def test_the_posterior_variant_reads_the_regressor_s_value_model_through_the_den
 
 def test_the_build_jobs_make_the_value_models_the_protocol_reads():
     from ltldog.experiments import build
+    from ltldog.experiments.generalisation import protocol_profile
+    from ltldog.experiments.ltl_table import ltl_task
     from ltldog.experiments.methods import guidance
     from ltldog.experiments.value_model import value_model_folder
 
-    profile = get_profile("smoke")
-    mixture, _ = shape_sets(profile, maze2d.make("umaze"))
-    task = Task("umaze", "ltl", tuple(mixture))
-    for job, method in [("mixture:umaze", "ltldog_r"), ("mixture_until:umaze", "ltldog_r_until_form")]:
-        read = value_model_folder(guidance(method, profile, task).value_model)[0] / "model.pt"
-        assert build.artifact_path(profile, job) == read, job
+    laptop = get_profile("laptop")
+    assert laptop.value_train.bf16 and not protocol_profile(laptop).value_train.bf16  # the protocol's are fp32
+    for profile in (get_profile("smoke"), laptop):
+        protocol, umaze = protocol_profile(profile), maze2d.make("umaze")
+        mixture = Task("umaze", "ltl", tuple(shape_sets(protocol, umaze)[0]))
+        for job, method, task in [("template:umaze", "ltldog_r", ltl_task(protocol, umaze)),
+                                  ("mixture:umaze", "ltldog_r", mixture),
+                                  ("mixture_until:umaze", "ltldog_r_until_form", mixture),
+                                  ("mixture_atoms:umaze", "ltldog_r_compositional", mixture)]:
+            read = value_model_folder(guidance(method, protocol, task).value_model)[0] / "model.pt"
+            assert build.artifact_path(profile, job) == read, job
+            assert job in build.TABLES["table-generalisation"]
 
 
 def test_the_compositional_variant_learns_the_mixture_s_atoms_and_covers_the_held_out_shapes():

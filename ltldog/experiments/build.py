@@ -11,7 +11,8 @@ process is building is waited for, then loaded, never built twice.
 
 Jobs are KIND:MAZE[:POOL] (MAZE a Maze2d maze, or for data and planner jobs a room of
 `ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
-on the Table III training formulas) or avoid (the value model over Large's avoidance blocks),
+on the Table III training formulas), avoid (the value model over Large's avoidance blocks) or
+the generalisation protocol's (fp32) value models template, mixture, mixture_until and mixture_atoms,
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
 `value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192; or trials:SET:METHOD, one
 PushT method's episodes on a trial set of `pusht_ltl.TRIAL_SETS` (its value model trained
@@ -25,6 +26,7 @@ ablation (`ltldog_r_meanpool`: POOL mean).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -39,8 +41,12 @@ from ..models.regressor import POOLS
 from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials", "mixture", "mixture_until")
+KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials", "template", "mixture", "mixture_until",
+         "mixture_atoms")
 POLICY_TASKS = ("h16", "h192")
+# the generalisation protocol's value-model jobs: the method whose value model each builds
+GENERALISATION_KINDS = {"template": "ltldog_r", "mixture": "ltldog_r", "mixture_until": "ltldog_r_until_form",
+                        "mixture_atoms": "ltldog_r_compositional"}
 SHARE = "share"  # trials:SET:METHOD:share, a helper stepping a column's parts beside its own job
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
@@ -48,8 +54,10 @@ TABLES = {
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
-    # the generalisation protocol's value models: Table III's and the shape mixture's (and in Until form)
-    "table-generalisation": ["planner:umaze", "regressor:umaze", "mixture:umaze", "mixture_until:umaze"],
+    # the generalisation protocol's value models (fp32): Table III's template, the shape mixture's (as written,
+    # in Until form) and its atoms'
+    "table-generalisation": ["planner:umaze", "template:umaze", "mixture:umaze", "mixture_until:umaze",
+                             "mixture_atoms:umaze"],
     "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
     "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions")],
     "table2-authors": ["trials:avoid:ltldog_s_authors"],  # `make table2 AUTHORS=1`
@@ -103,11 +111,14 @@ def value_model_spec_of(profile: Profile, kind: str, maze_name: str, pool: str |
 
     if kind == "avoid":
         return value_model_spec(profile, avoid_task(), "regressor", seed, pool=pool)
-    if kind in ("mixture", "mixture_until"):  # as `generalisation_trials` resolves ltldog_r / ltldog_r_until_form
-        from .generalisation import mixture_task
+    if kind in GENERALISATION_KINDS:  # as `generalisation_trials` resolves its methods' value models
+        from .generalisation import mixture_task, protocol_profile
+        from .methods import guidance
 
-        return value_model_spec(profile, mixture_task(profile, maze2d.make(maze_name), seed), "regressor", seed,
-                                pool=pool, graph_form="until" if kind == "mixture_until" else None)
+        profile, maze = protocol_profile(profile), maze2d.make(maze_name)
+        task = ltl_task(profile, maze, seed) if kind == "template" else mixture_task(profile, maze, seed)
+        return dataclasses.replace(guidance(GENERALISATION_KINDS[kind], profile, task, seed).value_model,
+                                   pool=pool or profile.value.pool)
     return value_model_spec(profile, ltl_task(profile, maze2d.make(maze_name), seed), kind, seed, pool=pool)
 
 

@@ -25,6 +25,7 @@ Until template only) plan the same starts with the same noise.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Sequence
 
 import pandas as pd
@@ -38,9 +39,21 @@ from .profiles import Profile
 from .run import Run
 from .value_model import Task
 
-METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form")
+METHODS = ("diffuser", "ltldog_s_recompute", "ltldog_r_template", "ltldog_r", "ltldog_r_until_form",
+           "ltldog_r_compositional", "ltldog_r_compositional_posterior")
 MIXTURE_METHODS = ("ltldog_r", "ltldog_r_until_form", "ltldog_r_posterior", "ltldog_r_until_form_posterior",
                    "ltldog_r_compositional", "ltldog_r_compositional_posterior")  # guided by the shape mixture's models
+
+
+# The protocol's value models train in fp32: on a CPU without bf16 instructions a `laptop` value
+# model trains 13-19x slower under bf16 autocast (benchmarks/README.md), and the protocol's
+# variants were measured over several value-model seeds in fp32 (docs/generalisation.md).
+VALUE_TRAIN = {"bf16": False}
+
+
+def protocol_profile(profile: Profile) -> Profile:
+    """The profile the protocol's value models and trials are keyed by (`VALUE_TRAIN` applied)."""
+    return profile.override(value_train=VALUE_TRAIN)
 
 
 def shape_sets(profile: Profile, maze: Maze, seed: int = 0) -> tuple[list[Formula], dict[str, list[Formula]]]:
@@ -67,7 +80,9 @@ def mixture_task(profile: Profile, maze: Maze, seed: int = 0) -> Task:
 def generalisation_trials(run: Run, maze_name: str, methods: Sequence[str] = METHODS, *,
                           table3_sets: bool = True) -> pd.DataFrame:
     """Trial rows of `methods` on the shape sets (and, with `table3_sets`, the mixture-trained
-    value models and the template one on the profile's Table III sets "train" / "test")."""
+    value models and the template one on the profile's Table III sets "train" / "test"), under
+    `protocol_profile`."""
+    run = dataclasses.replace(run, profile=protocol_profile(run.profile), _planners=run._planners)
     planner = run.planner(maze_name)
     sets = shape_sets(run.profile, planner.maze, run.seed)[1]
     mixed = mixture_task(run.profile, planner.maze, run.seed)
@@ -89,4 +104,5 @@ def shape_of(set_name: str) -> str:
     return set_name.split(":", 1)[1] if ":" in set_name else "until (Table III)"
 
 
-__all__ = ["METHODS", "MIXTURE_METHODS", "generalisation_trials", "mixture_task", "shape_of", "shape_sets"]
+__all__ = ["METHODS", "MIXTURE_METHODS", "VALUE_TRAIN", "generalisation_trials", "mixture_task", "protocol_profile",
+           "shape_of", "shape_sets"]

@@ -71,16 +71,17 @@ cells(result, ["formulas", "method"], ["metric"], order=order)
 # ## Exact planning satisfaction per shape, and the plans that cross a wall
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=False)
+fig, axes = plt.subplots(1, 2, figsize=(13, 3.8), sharey=False)
 for ax, metric, label in zip(axes, ["planning_sat", "wall_cross"], ["plans satisfying (exact) %", "plans crossing a wall %"]):
     part = result[result.metric == metric]
     part.pivot_table(index="formulas", columns="method", values="mean").reindex(columns=methods).plot.bar(ax=ax, rot=30)
     ax.set_ylabel(label)
     ax.set_xlabel("")
-    ax.legend(fontsize=7)
+    ax.get_legend().remove()
     for tick in ax.get_xticklabels():
         tick.set_ha("right")
 axes[0].set_title(f"{maze}: training shapes, held-out shapes, Table III ({profile})")
+axes[1].legend(*axes[1].get_legend_handles_labels(), fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1))
 fig.tight_layout()
 save_figure(fig, f"table_generalisation_{profile}")
 

@@ -9,7 +9,8 @@ model does not generalise" from "its gradient does not guide".
         [--value-train F=V ...] [--value F=V ...] [--generalisation F=V ...]
 
 Each method's value model is read as its guide reads it (the compositional one through its
-formulas' atoms). The field overrides are generalisation_variants.py's (the same cache keys);
+formulas' atoms), under the protocol's profile (fp32 value models). The field overrides are
+generalisation_variants.py's (the same cache keys);
 value models missing from the cache are trained first (one thread: set OMP_NUM_THREADS).
 """
 from __future__ import annotations
@@ -22,7 +23,7 @@ import pandas as pd
 from ltldog.data.windows import WindowDataset
 from ltldog.experiments import value_model as vm
 from ltldog.experiments.artifacts import ensure_dataset
-from ltldog.experiments.generalisation import mixture_task, shape_sets
+from ltldog.experiments.generalisation import mixture_task, protocol_profile, shape_sets
 from ltldog.experiments.ltl_table import evaluation_formulas
 from ltldog.experiments.methods import guidance
 from ltldog.experiments.profiles import get_profile
@@ -58,8 +59,8 @@ def main() -> None:
     ap.add_argument("--value", nargs="*", default=[])
     ap.add_argument("--generalisation", nargs="*", default=[])
     args = ap.parse_args()
-    profile = get_profile(args.profile).override(value_train=fields(args.value_train), value=fields(args.value),
-                                                 generalisation=fields(args.generalisation))
+    profile = protocol_profile(get_profile(args.profile)).override(
+        value_train=fields(args.value_train), value=fields(args.value), generalisation=fields(args.generalisation))
     last = profile.planner_for(args.maze).n_diffusion_steps - 1
     steps = [0, last // 4, last // 2, last]
     tic = time.perf_counter()

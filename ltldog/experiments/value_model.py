@@ -298,7 +298,7 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
     `compute_targets`'.
     """
     targets = compute_targets(dataset, maze, formulas, index, progress=False)  # the default recipe
-    value = (composed_value_fn if compositional else noisy_value_fn)(model, formulas, list(maze.regions))
+    value = noisy_value_fn(model, formulas, list(maze.regions), compositional=compositional)
     w, k = (a.ravel() for a in np.meshgrid(np.arange(len(index)), np.arange(len(formulas)), indexing="ij"))
     gen = torch.Generator().manual_seed(seed)
     rows = []
@@ -314,7 +314,7 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
             sq_err += float(((pred - target) ** 2).sum())
             agree += int(((pred > 0) == (target > 0)).sum())
             agree_pos += int(((pred > 0) & (target > 0)).sum())
-        n_pos = int((targets[w, k] > 0).sum())
+        n_pos = int((targets > 0).sum())  # (w, k) covers every pair
         recall_pos = agree_pos / n_pos if n_pos else float("nan")
         recall_neg = (agree - agree_pos) / (len(w) - n_pos) if len(w) > n_pos else float("nan")
         row = {"t": int(t), "sign_accuracy": agree / len(w), "n": len(w),
@@ -326,8 +326,12 @@ def validate(model: ValueModel, dataset: WindowDataset, maze, formulas: Sequence
     return rows
 
 
-def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str]):
-    """`value_fn(x_t, t, rows)` for RegressorGuide / ClassifierGuide, one formula per batch row."""
+def noisy_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str], *,
+                   compositional: bool = False):
+    """`value_fn(x_t, t, rows)` for RegressorGuide / ClassifierGuide, one formula per batch row
+    (`compositional`: each read as `composed_value_fn` does)."""
+    if compositional:
+        return composed_value_fn(model, formulas, props)
     unique = list(dict.fromkeys(formulas))
     position = {f: k for k, f in enumerate(unique)}
     device = next(model.parameters()).device
@@ -348,22 +352,20 @@ def composed_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Seq
     parts = [decompose(f) for f in formulas]
     if any(not atoms for _, atoms in parts):
         raise ValueError(f"a constant formula has no atom to read: {[str(f) for f, (_, a) in zip(formulas, parts) if not a]}")
-    unique = list(dict.fromkeys(a for _, atoms in parts for a in atoms))
-    position = {a: k for k, a in enumerate(unique)}
     width = max(len(atoms) for _, atoms in parts)
-    device = next(model.parameters()).device
-    # per formula its atoms' rows in `unique`, padded with its first atom (combine never reads the padding)
-    atom_rows = torch.tensor([[position[a] for a in atoms] + [position[atoms[0]]] * (width - len(atoms))
-                              for _, atoms in parts], device=device)
+    # row r's atoms are rows r * width + j of the plain reading, padded with its first atom
+    # (combine never reads the padding)
+    atom_value = noisy_value_fn(model, [a for _, atoms in parts for a in atoms + atoms[:1] * (width - len(atoms))],
+                                props)
     skeletons = list(dict.fromkeys(s for s, _ in parts))
+    device = next(model.parameters()).device
     skeleton_of = torch.tensor([skeletons.index(s) for s, _ in parts], device=device)
-    with torch.no_grad():
-        embedding = model.net.formula(model.graphs(unique, props).to(device))
+    offsets = torch.arange(width, device=device)
 
     def value(x_t: torch.Tensor, t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
-        ids = atom_rows[rows]  # (B, width)
         x = x_t.unsqueeze(1).expand(-1, width, *x_t.shape[1:]).reshape(-1, *x_t.shape[1:])
-        atom_values = model.net(x, t.repeat_interleave(width), embedding[ids.reshape(-1)]).view(len(rows), width)
+        ids = (rows.unsqueeze(1) * width + offsets).reshape(-1)
+        atom_values = atom_value(x, t.repeat_interleave(width), ids).view(len(rows), width)
         out = torch.empty(len(rows), dtype=atom_values.dtype, device=atom_values.device)
         kinds = skeleton_of[rows]
         for k in kinds.unique().tolist():
@@ -377,7 +379,7 @@ def composed_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Seq
 def clean_value_fn(model: ValueModel, formulas: Sequence[Formula], props: Sequence[str], *,
                    compositional: bool = False):
     """`value_fn(x0, rows)` for PosteriorGuide: the value model at t = 0 (a clean plan)."""
-    noisy = (composed_value_fn if compositional else noisy_value_fn)(model, formulas, props)
+    noisy = noisy_value_fn(model, formulas, props, compositional=compositional)
     return lambda x0, rows: noisy(x0, torch.zeros(len(rows), dtype=torch.long, device=x0.device), rows)
 
 
@@ -389,10 +391,10 @@ def learned_guides(model: ValueModel, maze, formulas: Sequence[Formula], setting
 
     cls = ClassifierGuide if model.kind == "classifier" else RegressorGuide
     props = list(maze.regions)
-    value_fn = composed_value_fn if compositional else noisy_value_fn
 
     def make(index: np.ndarray):
-        return cls(value_fn(model, [formulas[i] for i in index], props), scale=settings.scale,
-                   n_guide_steps=settings.n_guide_steps, t_stopgrad=settings.t_stopgrad, margin=settings.margin)
+        return cls(noisy_value_fn(model, [formulas[i] for i in index], props, compositional=compositional),
+                   scale=settings.scale, n_guide_steps=settings.n_guide_steps, t_stopgrad=settings.t_stopgrad,
+                   margin=settings.margin)
 
     return make

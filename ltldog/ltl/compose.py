@@ -18,6 +18,7 @@ from typing import Sequence
 
 import torch
 
+from .dtl import BIG
 from .syntax import Always, And, Const, Eventually, Formula, Implies, Not, Or
 
 # skeleton: ("atom", i) | ("const", bool) | ("not", s) | ("and", s, s) | ("or", s, s)
@@ -82,7 +83,7 @@ def atoms_of(formulas: Sequence[Formula]) -> list[Formula]:
     return list(dict.fromkeys(a for f in formulas for a in decompose(f)[1]))
 
 
-def combine(skeleton: Skeleton, values: torch.Tensor, big: float = 1e6) -> torch.Tensor:
+def combine(skeleton: Skeleton, values: torch.Tensor, big: float = BIG) -> torch.Tensor:
     """The skeleton's value from its atoms' values (..., n_atoms) -> (...): And is min, Or max,
     Not negation, a constant +-`big` (the evaluator's value of true)."""
     kind = skeleton[0]

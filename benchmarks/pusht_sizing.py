@@ -12,7 +12,9 @@ length's own training time as stored with it). After each length
 the EMA policy runs the authors' test starts (seeds 100000 on) closed loop (H16) or open loop
 (H192); the last length is also run at each of `--sampling` reverse steps (strided DDPM).
 Prints one markdown row per run (from length `--first` on) until `--minutes` of training have
-been spent.
+been spent. With `cooldown=N` among the training fields it trains one length, `--start`: the
+constant-rate run of `--start - N` steps (cached, shelved or shipped: `shipped.warm_weights`)
+and N more at a rate falling linearly to zero.
 """
 from __future__ import annotations
 
@@ -67,11 +69,14 @@ def main() -> None:
     at = lambda steps: base.override(policy_train={  # noqa: E731
         "steps": {**base.policy_train.steps, args.task: steps}, "checkpoint_every": args.every,
         "eval_every": args.every})
+    cooldown = for_maze(base.policy_train, args.task).cooldown
+    if cooldown and args.start <= cooldown:
+        raise SystemExit(f"a cool-down of {cooldown} steps trains one length: give it with --start (> {cooldown})")
     spent, steps = 0.0, max(0, args.start - args.every)
-    while spent < 60 * args.minutes:
-        steps += args.every
+    while spent < 60 * args.minutes and not (cooldown and steps == args.start):
+        steps = args.start if cooldown else steps + args.every
         policy = ensure_policy(at(steps), args.task, progress=False)
-        spent += args.every / policy.training["steps_per_second"]  # this length's own training time (also on a resume)
+        spent += (cooldown or args.every) / policy.training["steps_per_second"]  # this length's own training time (also on a resume)
         if steps >= args.first:
             print(row(policy, steps, batch_size, spent, starts), flush=True)
     for sampling in args.sampling:

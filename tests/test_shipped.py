@@ -14,6 +14,7 @@ from ltldog.experiments.configs import SamplingConfig
 from ltldog.experiments.maze_planning import random_starts
 from ltldog.experiments.planner import ensure_planner, planner_folder
 from ltldog.experiments.profiles import get_profile
+from ltldog.experiments.pusht_policy import ensure_policy, policy_folder
 
 SMOKE = get_profile("smoke")
 
@@ -76,10 +77,12 @@ def test_damaged_or_switched_off_shipped_weights_are_not_used(trained, monkeypat
     assert trainings == [1, 1]
 
 
-def test_a_shelved_shorter_training_warm_starts_a_longer_one(trained, monkeypatch):
+@pytest.mark.parametrize("shelf", ["trainings under way", "shipped weights"])
+def test_a_shelved_shorter_training_warm_starts_a_longer_one(trained, monkeypatch, shelf):
     original, path = trained
-    monkeypatch.setattr(shipped, "TRAINING_STATE", path.parent)
-    monkeypatch.setattr(shipped, "WEIGHTS", path.parent / "none")
+    on, off = ("TRAINING_STATE", "WEIGHTS") if shelf == "trainings under way" else ("WEIGHTS", "TRAINING_STATE")
+    monkeypatch.setattr(shipped, on, path.parent)
+    monkeypatch.setattr(shipped, off, path.parent / "none")
     steps = original.identity["train"]["steps"]
     longer = SMOKE.override(planner_train={"steps": {**SMOKE.planner_train.steps, "umaze": steps + 10}})
     ensure_planner(longer, "umaze", progress=False)
@@ -87,6 +90,23 @@ def test_a_shelved_shorter_training_warm_starts_a_longer_one(trained, monkeypatc
     run = torch.load(folder / "train.pt", weights_only=True)
     assert run["step"] == steps + 10 and len(run["losses"]) == 10  # went on from the shelved step
     assert torch.load(folder / "model.pt", weights_only=True)["warm_start"] == path.name
+
+
+def test_a_cool_down_of_a_shipped_policy_goes_on_from_it(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / "cache"))
+    monkeypatch.setattr(shipped, "WEIGHTS", tmp_path / "weights")
+    monkeypatch.setattr(shipped, "TRAINING_STATE", tmp_path / "none")
+    ensure_policy(SMOKE, "h16", progress=False)
+    folder, identity = policy_folder(SMOKE, "h16")
+    path = shipped.shelve(folder / "model.pt", tmp_path / "weights", command="test")
+    shutil.rmtree(folder)  # only the shipped copy is left to go on from
+    steps = identity["train"]["steps"]
+    cool = SMOKE.override(policy_train={"steps": {**SMOKE.policy_train.steps, "h16": steps + 10}, "cooldown": 10})
+    ensure_policy(cool, "h16", progress=False)
+    longer, _ = policy_folder(cool, "h16")
+    run = torch.load(longer / "train.pt", weights_only=True)
+    assert run["step"] == steps + 10 and len(run["losses"]) == 10
+    assert torch.load(longer / "model.pt", weights_only=True)["warm_start"] == path.name
 
 
 def test_ship_planners_trains_checks_and_shelves(tmp_path, monkeypatch):

@@ -279,11 +279,7 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
     extend = shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta)
     resumable = extend is not None or (folder / "train.pt").exists()
-    warm = shipped.warm_start(identity) if shipped.enabled() and not resumable else None
-    warm_from = None
-    if warm is not None:
-        kept = torch.load(warm, weights_only=True)
-        warm_from = ({k: v.float() for k, v in kept["ema"].items()}, kept["config"]["train"]["steps"])
+    warm, warm_from = (shipped.warm_weights(identity) if shipped.enabled() and not resumable else None) or (None, None)
     multiple = 2 ** (len(config.dim_mults) - 1)  # the temporal U-Net's downsampling
     state = train(diffusion, window_batches(dataset, train_index, config.goal_knots, multiple), diffusion_loss, tc,
                   folder / "train.pt", seed=train_seed, meta=meta,

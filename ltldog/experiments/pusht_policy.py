@@ -139,7 +139,8 @@ def policy_folder(profile: Profile, task_name: str, seed: int = 0, demos: str | 
 def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str | None = None,
                   device: str | torch.device = "cpu", progress: bool = True) -> DiffusionPolicy:
     """The profile's trained Diffusion Policy for `task_name`: restored from the shipped weights
-    when their key matches (`shipped`), else trained (resumably) if missing."""
+    when their key matches (`shipped`), else trained if missing: resumably, and going on from a
+    shorter shelved or shipped training of the same config where there is one (`shipped.warm_weights`)."""
     folder, identity = policy_folder(profile, task_name, seed, demos)
     task, config = TASKS[task_name], for_maze(profile.policy, task_name)
     final = folder / "model.pt"
@@ -151,11 +152,15 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
             tc, meta = for_maze(profile.policy_train, task_name), {"model": identity}
             train_seed = seeds.stream(seed, "train", "policy", task_name)
+            extend = shorter_run(folder.parent.glob(f"dp-{task_name}-*"), tc, train_seed, meta)
+            resumable = extend is not None or (folder / "train.pt").exists()
+            warm, warm_from = (shipped.warm_weights(identity) if shipped.enabled() and not resumable else None) or (None, None)
             state = train(diffusion, policy_batches(windows, train_index), policy_loss, tc, folder / "train.pt",
                           seed=train_seed, meta=meta, held_out=policy_batches(windows, held_out), progress=progress,
-                          extend=shorter_run(folder.parent.glob(f"dp-{task_name}-*"), tc, train_seed, meta))
+                          extend=extend, warm_from=warm_from)
             with verified_file(final) as tmp:
                 torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
+                            "warm_start": None if warm is None else warm.name,
                             "held_out_losses": state["held_out_losses"], "normalizer": windows.normalizer.state_dict(),
                             "version": __version__, "steps_per_second": state["steps_per_second"]}, tmp)
         saved = load_checkpoint(final, identity)

@@ -5,7 +5,8 @@ the cache folder it came from (`diffuser-large-<hash>`: the hash is the model's 
 `ltldog/weights/` is the shelf the pipeline uses by default: `ensure_planner` restores a model
 from it, instead of training, when the key matches (set `LTLDOG_SHIPPED=0` to train anyway).
 `benchmarks/state/` is the shelf of trainings still under way: a run that is longer than one
-session goes on from its latest shelved EMA weights (`warm_start`).
+session goes on from its latest shelved EMA weights (`warm_start`; `warm_weights` also looks
+among the shipped weights, so a cool-down of a shipped model starts from it).
 
 A shelved file is the cache's `model.pt` with the EMA weights in float16 and the losses
 thinned; restoring it writes a float32 `model.pt` back into the cache (atomically), so all
@@ -135,6 +136,19 @@ def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:
     return best
 
 
+def warm_weights(identity: dict) -> tuple[Path, tuple[dict, int]] | None:
+    """(file, (float32 EMA weights, step)) of the longest shelved training that starts the run
+    `identity` describes, looked for on the trainings under way and then on the shipped
+    weights (so a cool-down or a longer run goes on from the shipped model), or None."""
+    for shelf in (TRAINING_STATE, WEIGHTS):
+        path = warm_start(identity, shelf)
+        if path is not None:
+            kept = torch.load(path, weights_only=True)
+            ema = {k: v.float() if v.is_floating_point() else v for k, v in kept["ema"].items()}
+            return path, (ema, kept["config"]["train"]["steps"])
+    return None
+
+
 def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str,
                   note: str = "") -> dict[str, dict]:
     """Train the profile's planners for `mazes` (Maze2d mazes or rooms) without shipped weights
@@ -221,4 +235,4 @@ if __name__ == "__main__":
     main()
 
 
-__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start"]
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start", "warm_weights"]

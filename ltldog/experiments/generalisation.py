@@ -25,7 +25,6 @@ Until template only) plan the same starts with the same noise.
 """
 from __future__ import annotations
 
-import dataclasses
 from typing import Sequence
 
 import pandas as pd
@@ -82,7 +81,7 @@ def generalisation_trials(run: Run, maze_name: str, methods: Sequence[str] = MET
     """Trial rows of `methods` on the shape sets (and, with `table3_sets`, the mixture-trained
     value models and the template one on the profile's Table III sets "train" / "test"), under
     `protocol_profile`."""
-    run = dataclasses.replace(run, profile=protocol_profile(run.profile), _planners=run._planners)
+    run = run.with_profile(protocol_profile(run.profile))
     planner = run.planner(maze_name)
     sets = shape_sets(run.profile, planner.maze, run.seed)[1]
     mixed = mixture_task(run.profile, planner.maze, run.seed)

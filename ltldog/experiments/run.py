@@ -1,10 +1,14 @@
 """One experiment run: a profile, the root seed of its seed streams, where plans are sampled."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from .planner import Planner, ensure_planner
 from .profiles import Profile
+
+
+PLANNER_SECTIONS = ("data", "planner", "planner_train", "sampling")
 
 
 @dataclass
@@ -17,6 +21,12 @@ class Run:
     device: str = "cpu"
     progress: bool = False
     _planners: dict = field(default_factory=dict, repr=False)
+
+    def with_profile(self, profile: Profile) -> "Run":
+        """This run under `profile`, sharing the planners already loaded when the sections
+        they are built from (data, planner, planner_train, sampling) are the same."""
+        same = all(getattr(profile, s) == getattr(self.profile, s) for s in PLANNER_SECTIONS)
+        return dataclasses.replace(self, profile=profile, _planners=self._planners if same else {})
 
     def planner(self, maze_name: str, goal_knots: str | None = None) -> Planner:
         """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given)."""

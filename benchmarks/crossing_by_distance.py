@@ -18,11 +18,11 @@ temporal U-Net is convolutional; such rows are a probe, not the protocol.
 from __future__ import annotations
 
 import argparse
-from collections import deque
 
 import numpy as np
 
 from ltldog.data.windows import WindowDataset
+from ltldog.envs.control import cell_distances
 from ltldog.envs.maze2d import Maze
 from ltldog.experiments import maze_planning as mp
 from ltldog.experiments import shipped
@@ -31,19 +31,6 @@ from ltldog.experiments.planner import ensure_planner, planner_folder
 from ltldog.experiments.profiles import Profile, get_profile
 
 BANDS = ((1, 2), (3, 5), (6, 8), (9, 11), (12, 15), (16, 40))
-
-
-def cell_distances(maze: Maze, source: tuple[int, int]) -> dict[tuple[int, int], int]:
-    """{free cell: BFS distance from `source`}."""
-    dist, queue = {source: 0}, deque([source])
-    while queue:
-        c = queue.popleft()
-        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-            n = (c[0] + di, c[1] + dj)
-            if 0 <= n[0] < maze.rows and 0 <= n[1] < maze.cols and maze.map[n] == 0 and n not in dist:
-                dist[n] = dist[c] + 1
-                queue.append(n)
-    return dist
 
 
 def cell_of(maze: Maze, xy: np.ndarray) -> tuple[int, int]:

@@ -12,12 +12,12 @@ the data.
 from __future__ import annotations
 
 import argparse
-from collections import deque
 from itertools import permutations
 
 import numpy as np
 
 from ltldog.envs import rooms
+from ltldog.envs.control import cell_distances
 from ltldog.experiments.artifacts import ensure_dataset
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.rooms import KINDS, room_goals, room_profile
@@ -26,18 +26,7 @@ from ltldog.experiments.rooms import KINDS, room_goals, room_profile
 def distances(maze, blocked: frozenset = frozenset()) -> dict:
     """{cell: {cell: 4-neighbour steps}} over the free cells, never entering `blocked`."""
     free = {tuple(c) for c in maze.free_cells} - set(blocked)
-    out = {}
-    for source in free:
-        d, queue = {source: 0}, deque([source])
-        while queue:
-            c = queue.popleft()
-            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                n = (c[0] + dr, c[1] + dc)
-                if n in free and n not in d:
-                    d[n] = d[c] + 1
-                    queue.append(n)
-        out[source] = d
-    return out
+    return {source: cell_distances(maze, source, blocked) for source in free}
 
 
 def pace(maze, d: dict, stream) -> float:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ltldog.envs import maze2d
-from ltldog.envs.control import WaypointController, rollout, shortest_cell_path
+from ltldog.envs.control import WaypointController, cell_distances, rollout, shortest_cell_path
 from ltldog.experiments.configs import GENTLE_C2, C2Config
 
 
@@ -55,6 +55,16 @@ def segments():
     maze = maze2d.make("medium")
     states, _ = drive(maze, 3000, seed=4)
     return maze, [states[s : s + 300] for s in (200, 900, 1700)]
+
+
+def test_cell_distances_are_the_shortest_paths_lengths():
+    medium = maze2d.make("medium")
+    goal = tuple(medium.goal_cell)
+    dist = cell_distances(medium, goal)
+    assert set(dist) == set(medium.free_cells)
+    assert all(dist[c] == len(shortest_cell_path(medium, c, goal)) - 1 for c in medium.free_cells)
+    blocked = cell_distances(medium, goal, blocked=frozenset({(6, 5)}))
+    assert (6, 5) not in blocked and all(blocked[c] >= dist[c] for c in blocked)
 
 
 def test_c1_tracks_a_dataset_segment(segments):

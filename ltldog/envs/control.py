@@ -54,6 +54,20 @@ def shortest_cell_path(maze: Maze, start: tuple[int, int], goal: tuple[int, int]
     return path
 
 
+def cell_distances(maze: Maze, source: tuple[int, int], blocked: frozenset = frozenset()) -> dict[tuple[int, int], int]:
+    """{free cell: 4-neighbour steps from `source`} (BFS), never entering a cell of `blocked`."""
+    free = {tuple(c) for c in maze.free_cells} - set(blocked)
+    dist, queue = {source: 0}, deque([source])
+    while queue:
+        c = queue.popleft()
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            n = (c[0] + di, c[1] + dj)
+            if n in free and n not in dist:
+                dist[n] = dist[c] + 1
+                queue.append(n)
+    return dist
+
+
 def pd_action(target: np.ndarray, state: np.ndarray, p: float, d: float) -> np.ndarray:
     """clip(p (target - pos) - d vel, -1, 1)."""
     return np.clip(p * (target - state[:2]) - d * state[2:4], -1.0, 1.0)

@@ -36,7 +36,7 @@ from .artifacts import ArtifactMismatch, build_command, build_lock, dataset_iden
 from .configs import PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
 from .maze_planning import upsample_plans
 from .profiles import Profile
-from .train import diffusion_loss, seeded, shorter_run, train, window_batches
+from .train import diffusion_loss, seeded, train, window_batches
 
 TRACES = ("knots", "path", "tracked", "tracked_walls")
 GuideFactory = Callable[[np.ndarray], Guide]  # batch rows -> the guide of those rows
@@ -277,9 +277,7 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     train_index, held_out = dataset.split()
     diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config, maze, dataset.normalizer))
     meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
-    extend = shorter_run(folder.parent.glob(f"diffuser-{maze_name}-*"), tc, train_seed, meta)
-    resumable = extend is not None or (folder / "train.pt").exists()
-    warm, warm_from = (shipped.warm_weights(identity) if shipped.enabled() and not resumable else None) or (None, None)
+    extend, warm, warm_from = shipped.continuation(folder, tc, train_seed, meta, identity)
     multiple = 2 ** (len(config.dim_mults) - 1)  # the temporal U-Net's downsampling
     state = train(diffusion, window_batches(dataset, train_index, config.goal_knots, multiple), diffusion_loss, tc,
                   folder / "train.pt", seed=train_seed, meta=meta,

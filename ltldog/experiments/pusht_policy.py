@@ -40,7 +40,7 @@ from . import seeds, shipped
 from .artifacts import build_lock, load_checkpoint
 from .configs import PolicyConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
-from .train import seeded, shorter_run, train
+from .train import seeded, train
 
 
 @dataclass(frozen=True)
@@ -152,9 +152,7 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
             diffusion = seeded(seeds.stream(seed, "init", "policy", task_name), lambda: build_policy_diffusion(config, task))
             tc, meta = for_maze(profile.policy_train, task_name), {"model": identity}
             train_seed = seeds.stream(seed, "train", "policy", task_name)
-            extend = shorter_run(folder.parent.glob(f"dp-{task_name}-*"), tc, train_seed, meta)
-            resumable = extend is not None or (folder / "train.pt").exists()
-            warm, warm_from = (shipped.warm_weights(identity) if shipped.enabled() and not resumable else None) or (None, None)
+            extend, warm, warm_from = shipped.continuation(folder, tc, train_seed, meta, identity)
             state = train(diffusion, policy_batches(windows, train_index), policy_loss, tc, folder / "train.pt",
                           seed=train_seed, meta=meta, held_out=policy_batches(windows, held_out), progress=progress,
                           extend=extend, warm_from=warm_from)

@@ -30,7 +30,7 @@ from ..envs.rooms import ROOMS
 from ..integrity import digest, verified_file
 from ..paths import REPO
 from .configs import config_hash
-from .train import starts, without_steps
+from .train import shorter_run, starts, without_steps
 
 WEIGHTS = REPO / "ltldog" / "weights"
 TRAINING_STATE = REPO / "benchmarks" / "state"
@@ -149,6 +149,17 @@ def warm_weights(identity: dict) -> tuple[Path, tuple[dict, int]] | None:
     return None
 
 
+def continuation(folder: Path, config, seed: int, meta: dict, identity: dict):
+    """How a training into cache `folder` goes on: (extend, warm file, warm weights). `extend`
+    is a shorter cached run of the same kind (`train.shorter_run`); only when there is none and
+    the run does not resume its own checkpoint, the shelved or shipped weights it warm-starts
+    from (`warm_weights`, unless `enabled()` is off)."""
+    extend = shorter_run(folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*"), config, seed, meta)
+    if extend is not None or (folder / "train.pt").exists() or not enabled():
+        return extend, None, None
+    return (extend, *(warm_weights(identity) or (None, None)))
+
+
 def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str,
                   note: str = "") -> dict[str, dict]:
     """Train the profile's planners for `mazes` (Maze2d mazes or rooms) without shipped weights
@@ -235,4 +246,4 @@ if __name__ == "__main__":
     main()
 
 
-__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start", "warm_weights"]
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start", "warm_weights", "continuation"]

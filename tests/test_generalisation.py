@@ -68,7 +68,7 @@ def test_the_build_jobs_make_the_value_models_the_protocol_reads():
     from ltldog.experiments.value_model import value_model_folder
 
     laptop = get_profile("laptop")
-    assert laptop.value_train.bf16 and not protocol_profile(laptop).value_train.bf16  # the protocol's are fp32
+    assert not protocol_profile(laptop).value_train.bf16  # the protocol's are fp32 (laptop's own are too)
     for profile in (get_profile("smoke"), laptop):
         protocol, umaze = protocol_profile(profile), maze2d.make("umaze")
         mixture = Task("umaze", "ltl", tuple(shape_sets(protocol, umaze)[0]))

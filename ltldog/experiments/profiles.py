@@ -130,14 +130,18 @@ def _laptop() -> Profile:
     # Planner: the paper's horizons at stride 16 with map features, a smaller U-Net, 256
     # diffusion steps sampled at 64, fp32 at batch 256 (7.5x the windows per second of stride 4,
     # batch 64, bf16 on this CPU); the lengths of the planner study, whose weights ship in
-    # ltldog/weights/ (docs/planner-study.md).
-    common = dict(batch_size=64, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=True)
+    # ltldog/weights/ (docs/planner-study.md): Large's 22,000 constant-rate steps end in a
+    # 4,000-step cool-down (unguided plans cross a wall in 37%, against 96% at 8,000 steps).
+    # Value models in fp32: bf16 autocast is 1.5-2.3x slower on a Xeon without bf16
+    # instructions and 13-19x on an AMD EPYC (benchmarks/README.md).
+    common = dict(batch_size=64, lr=1e-3, warmup=200, ema_start=500, checkpoint_every=500, bf16=False)
     return Profile(
         "laptop",
         planner=PlannerConfig(stride=16, dim=32, dim_mults=(1, 2, 4), n_diffusion_steps=256, prediction="v",
                               map_features=True),
-        planner_train=TrainConfig(steps={"umaze": 4000, "medium": 18000, "large": 8000}, batch_size=256, lr=1e-3,
-                                  warmup=200, ema_start=500, checkpoint_every=2000, eval_every=2000),
+        planner_train=TrainConfig(steps={"umaze": 4000, "medium": 18000, "large": 26000}, batch_size=256, lr=1e-3,
+                                  warmup=200, ema_start=500, checkpoint_every=2000, eval_every=2000,
+                                  cooldown={"umaze": 0, "medium": 0, "large": 4000}),
         sampling=SamplingConfig(sampling_steps=64),
         value=ValueConfig(windows=50_000),
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),

@@ -3,6 +3,7 @@ starts outside the regions, several data streams that no window spans, and the t
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 
 from ltldog.data.maze2d import concat_streams, generate
 from ltldog.data.windows import WindowDataset
@@ -110,12 +111,19 @@ def test_room_result_groups_kinds_into_the_paper_s_tasks():
 
 
 def test_trials_in_worker_processes_match_trials_in_one(tmp_path, monkeypatch):
-    """`rooms_trials` over two processes gives the rows of one process, each from its own cache."""
+    """`rooms_trials` over two processes gives the rows of one process, each from its own cache.
+    The one process runs at one thread, as the workers do: guided sampling feeds the rounding
+    differences of another thread count's reductions back into the plan, so rows would differ."""
     profile = get_profile("smoke")
     frames = {}
-    for workers in (1, 2):
-        monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / f"artifacts-{workers}"))
-        frames[workers] = rooms_trials(profile, ["lab"], ["diffuser", "ltldog_s"], workers=workers)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for workers in (1, 2):
+            monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path / f"artifacts-{workers}"))
+            frames[workers] = rooms_trials(profile, ["lab"], ["diffuser", "ltldog_s"], workers=workers)
+    finally:
+        torch.set_num_threads(threads)
     assert len(frames[1]) == 2 * 18 * profile.rooms.goals * profile.rooms.trials
     assert set(frames[1]["formulas"]) == set(KINDS)
     pd.testing.assert_frame_equal(frames[1], frames[2])

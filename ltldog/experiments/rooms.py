@@ -97,7 +97,8 @@ def rooms_trials(profile: Profile, rooms: Sequence[str], methods: Sequence[str] 
                  workers: int = 1) -> pd.DataFrame:
     """`room_trials` of every room and method, the (room, method) pairs spread over `workers`
     one-thread processes (a second process does more than a second thread on small batches).
-    Each pair caches its own trials, so the rows do not depend on `workers`."""
+    Each pair caches its own trials, so the rows do not depend on `workers` when the calling
+    process also runs at one thread (guided rows differ by rounding between thread counts)."""
     jobs = [(profile, room, method, seed) for room in rooms for method in methods]
     if workers <= 1:
         return pd.concat([_pair_trials(job) for job in jobs], ignore_index=True)

@@ -9,7 +9,7 @@ PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
 TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4 artifacts-table-generalisation
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners replan-planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -36,6 +36,7 @@ help:
 	@echo "make table4            Table IV: temporal formulas on PushT (H192, open loop)"
 	@echo "make fig-pusht-ltl     PushT frames of the three methods under an avoidance and a temporal formula"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
+	@echo "make replan-planners   the same for the closed loop's planners (make table3 CLOSED_LOOP=1)"
 	@echo "make room-planners     the same for the rooms' planners (make table5)"
 	@echo "make pusht-policies    the same for the two PushT policies (make fig-pusht-policy, table2, table4)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
@@ -69,6 +70,10 @@ bench-data: $(STAMP)
 # their manifest; `make table3` restores them instead of training when their keys match.
 planners: $(STAMP)
 	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS)
+
+# The same for the closed loop's planners (trained on several plan lengths; make table3 CLOSED_LOOP=1).
+replan-planners: $(STAMP)
+	$(PY) -m ltldog.experiments.shipped --profile $(PROFILE) --workers $(WORKERS) --replanning
 
 # The same for the two rooms' planners (make table5 restores them).
 room-planners: $(STAMP)

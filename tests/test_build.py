@@ -24,6 +24,22 @@ def test_jobs_are_checked():
     assert all(build.parse_job(job)[2] == "mean" for job in build.TABLES["table3-pooling"])
 
 
+def test_a_replanner_job_builds_the_closed_loops_planner():
+    """`replanner:MAZE` names the planner the closed loop plans with (`replan.goal_knots`), a
+    cache entry of its own beside the profile's planner."""
+    from ltldog.experiments.planner import planner_folder
+
+    laptop = get_profile("laptop")
+    assert build.parse_job("replanner:large") == ("replanner", "large", None)
+    replanning = laptop.override(planner={"goal_knots": laptop.replan.goal_knots})
+    path = build.artifact_path(laptop, "replanner:large")
+    assert path == planner_folder(replanning, "large")[0] / "model.pt"
+    assert path != build.artifact_path(laptop, "planner:large")
+    assert build.cost(laptop, "replanner:large") == build.cost(laptop, "planner:large")
+    with pytest.raises(ValueError, match="bad job"):
+        build.parse_job("replanner:umaze:mean")
+
+
 def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)

@@ -10,7 +10,8 @@ process is building is waited for, then loaded, never built twice.
     python -m ltldog.experiments.build planner:medium regressor:umaze:mean ...
 
 Jobs are KIND:MAZE[:POOL] (MAZE a Maze2d maze, or for data and planner jobs a room of
-`ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner, regressor or classifier (LTLDoG-R's value models
+`ltldog.envs.rooms`, built with `rooms.room_profile`) with KIND data (the maze's dataset only), planner,
+replanner (the planner the closed loop plans with, `planner.replanning_profile`), regressor or classifier (LTLDoG-R's value models
 on the Table III training formulas), avoid (the value model over Large's avoidance blocks) or
 the generalisation protocol's (fp32) value models template, mixture, mixture_until and mixture_atoms,
 and for value models the trajectory pooling POOL (`ValueNet`; default: the profile's
@@ -41,7 +42,7 @@ from ..models.regressor import POOLS
 from .configs import for_maze
 from .profiles import MAZES, Profile, get_profile
 
-KINDS = ("data", "planner", "regressor", "classifier", "avoid", "policy", "trials", "template", "mixture", "mixture_until",
+KINDS = ("data", "planner", "replanner", "regressor", "classifier", "avoid", "policy", "trials", "template", "mixture", "mixture_until",
          "mixture_atoms")
 POLICY_TASKS = ("h16", "h192")
 # the generalisation protocol's value-model jobs: the method whose value model each builds
@@ -51,6 +52,7 @@ SHARE = "share"  # trials:SET:METHOD:share, a helper stepping a column's parts b
 TABLES = {
     "table3": [job for maze_name in MAZES for job in (f"planner:{maze_name}", f"regressor:{maze_name}")],
     "table3-pooling": [f"regressor:{maze_name}:mean" for maze_name in MAZES],  # `make table3 POOLING_ABLATION=1`
+    "table3-closed-loop": [f"replanner:{maze_name}" for maze_name in MAZES],  # `make table3 CLOSED_LOOP=1`
     "table6": ["planner:umaze", "regressor:umaze", "classifier:umaze"],
     "table1": ["planner:large", "avoid:large", "avoid:large:mean", "avoid:large:flatten"],
     "table5": ["planner:lab", "planner:office"],
@@ -85,7 +87,7 @@ def parse_job(spec: str) -> tuple[str, str, str | None]:
         return kind, maze_name, None
     room = maze_name in ROOMS and kind in ("data", "planner")
     if kind not in KINDS or (maze_name not in MAZES and not room) or (
-            pool is not None and (pool not in POOLS or kind in ("data", "planner"))):
+            pool is not None and (pool not in POOLS or kind in ("data", "planner", "replanner"))):
         raise ValueError(f"bad job {spec!r}: expected KIND:MAZE[:POOL] with KIND in {KINDS}, MAZE in {MAZES} "
                          f"(or data / planner of a room in {ROOMS}) and, for value models, POOL in {POOLS}")
     if kind == "avoid" and maze_name != "large":
@@ -140,9 +142,16 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return dataset_folder(profile, maze_name, seed)
-    if kind == "planner":
-        return planner_folder(profile, maze_name, seed)[0] / "model.pt"
+    if kind in ("planner", "replanner"):
+        return planner_folder(_planner_profile(profile, kind), maze_name, seed)[0] / "model.pt"
     return value_model_folder(value_model_spec_of(profile, kind, maze_name, pool, seed))[0] / "model.pt"
+
+
+def _planner_profile(profile: Profile, kind: str) -> Profile:
+    """The profile a planner job trains under: the closed loop's planner for a replanner job."""
+    from .planner import replanning_profile
+
+    return replanning_profile(profile) if kind == "replanner" else profile
 
 
 def cost(profile: Profile, spec: str) -> float:
@@ -158,7 +167,7 @@ def cost(profile: Profile, spec: str) -> float:
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
-    train = profile.planner_train if kind == "planner" else profile.value_train
+    train = profile.planner_train if kind in ("planner", "replanner") else profile.value_train
     return for_maze(train, maze_name).steps * profile.knots(maze_name)
 
 
@@ -190,8 +199,8 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
     profile = job_profile(get_profile(profile_name), maze_name)
     if kind == "data":
         ensure_dataset(profile, maze_name, seed, progress=progress)
-    elif kind == "planner":
-        ensure_planner(profile, maze_name, seed, progress=progress)
+    elif kind in ("planner", "replanner"):
+        ensure_planner(_planner_profile(profile, kind), maze_name, seed, progress=progress)
     else:
         ensure_value_model(value_model_spec_of(profile, kind, maze_name, pool, seed), progress=progress)
     return time.perf_counter() - tic

@@ -251,6 +251,14 @@ def planner_folder(profile: Profile, maze_name: str, seed: int = 0):
     return artifacts() / "models" / f"diffuser-{maze_name}-{config_hash(identity)}", identity
 
 
+def replanning_profile(profile: Profile) -> Profile:
+    """`profile` with the planner the closed loop plans with (`PlannerConfig.goal_knots` set to
+    `replan.goal_knots`, e.g. a planner trained on several plan lengths)."""
+    if profile.replan.goal_knots == profile.planner.goal_knots:
+        return profile
+    return profile.override(planner={"goal_knots": profile.replan.goal_knots})
+
+
 def ensure_planner(profile: Profile, maze_name: str, seed: int = 0, *, device: str | torch.device = "cpu",
                    progress: bool = True) -> Planner:
     """The profile's trained planner for `maze_name` on `device`, trained if missing.
@@ -312,5 +320,5 @@ def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: di
                    device=device)
 
 
-__all__ = ["ArtifactMismatch", "Planner", "Policy", "Selection", "build_diffusion", "ensure_planner", "load_planner",
+__all__ = ["ArtifactMismatch", "Planner", "Policy", "Selection", "build_diffusion", "ensure_planner", "load_planner", "replanning_profile",
            "planner_identity"]

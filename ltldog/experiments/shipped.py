@@ -161,26 +161,28 @@ def continuation(folder: Path, config, seed: int, meta: dict, identity: dict):
 
 
 def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, command: str,
-                  note: str = "") -> dict[str, dict]:
+                  note: str = "", kind: str = "planner") -> dict[str, dict]:
     """Train the profile's planners for `mazes` (Maze2d mazes or rooms) without shipped weights
     (missing cache entries only), check each (`maze_planning.plan_check`) and put it on the shipped shelf; returns
-    {maze: its manifest entry}. The wall time of the whole build goes into each entry."""
+    {maze: its manifest entry}. The wall time of the whole build goes into each entry. `kind`
+    "replanner": the closed loop's planners instead (`planner.replanning_profile`)."""
     from . import maze_planning as mp
     from .build import build, job_profile
-    from .planner import ensure_planner, planner_folder
+    from .planner import ensure_planner, planner_folder, replanning_profile
     from .profiles import get_profile
 
     os.environ["LTLDOG_SHIPPED"] = "0"  # inherited by the build's worker processes
     tic = time.perf_counter()
-    built = build(profile_name, [f"planner:{m}" for m in mazes], workers=workers)
+    built = build(profile_name, [f"{kind}:{m}" for m in mazes], workers=workers)
     minutes = (time.perf_counter() - tic) / 60
     out = {}
     for maze_name in mazes:
         profile = job_profile(get_profile(profile_name), maze_name)  # a room's own data, horizon and length
+        profile = replanning_profile(profile) if kind == "replanner" else profile
         planner = ensure_planner(profile, maze_name, progress=False)
         folder = planner_folder(profile, maze_name)[0]
         checks = {**mp.plan_check(planner, profile.evaluation.starts), "build_minutes": round(minutes, 1),
-                  "trained_here": f"planner:{maze_name}" in built}
+                  "trained_here": f"{kind}:{maze_name}" in built}
         provenance = {"command": command, "note": "" if checks["trained_here"] else note}
         study = manifest(TRAINING_STATE).get(f"{folder.name}.pt")
         if not checks["trained_here"] and study is not None:  # trained by a study, maybe over sessions
@@ -226,6 +228,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--profile", default="laptop")
     ap.add_argument("--mazes", nargs="+", default=["umaze", "medium", "large"], help="Maze2d mazes or rooms")
     ap.add_argument("--policies", nargs="+", choices=["h16", "h192"], help="PushT policies instead of planners")
+    ap.add_argument("--replanning", action="store_true", help="the closed loop's planners (replanner jobs) instead")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--note", default="", help="the manifest's note on models found trained in the cache")
     args = ap.parse_args(argv)
@@ -235,10 +238,10 @@ def main(argv: Sequence[str] | None = None) -> None:
                                          note=args.note).items():
             print(f"{task}: {entry['checks']} -> ltldog/weights/{entry['file']} ({entry['size'] / 1e6:.1f} MB)")
         return
-    target = "room-planners" if set(args.mazes) <= set(ROOMS) else "planners"
+    target = "replan-planners" if args.replanning else "room-planners" if set(args.mazes) <= set(ROOMS) else "planners"
     command = f"make {target} PROFILE={args.profile}"
     for maze_name, entry in ship_planners(args.profile, args.mazes, workers=args.workers, command=command,
-                                             note=args.note).items():
+                                          note=args.note, kind="replanner" if args.replanning else "planner").items():
         print(f"{maze_name}: {entry['checks']} -> ltldog/weights/{entry['file']} ({entry['size'] / 1e6:.1f} MB)")
 
 

@@ -142,12 +142,12 @@ results/notebooks/fig_pusht_policy_$(PROFILE).ipynb: | artifacts-fig-pusht-polic
 # Table III over SHARDS processes: `make table3 SHARDS=4 -j4` runs formula shards 0..3 in
 # parallel (each caches its trials), then the table notebook merges them.
 # POOLING_ABLATION=1 adds LTLDoG-R with a mean-pooled value net (three more value models);
-# CLOSED_LOOP=1 adds the tracked LTLDoG-S rows, open and closed loop, on U-Maze.
+# CLOSED_LOOP=1 adds the tracked LTLDoG-S rows, open and closed loop (their planners: make replan-planners).
 SHARDS ?= 1
 POOLING_ABLATION ?= 0
 ABLATION_PARAMS := $(if $(filter 1,$(POOLING_ABLATION)),-p pooling_ablation True)
-EXTRA_JOBS_table3 := $(if $(filter 1,$(POOLING_ABLATION)),table3-pooling)
 CLOSED_LOOP ?= 0
+EXTRA_JOBS_table3 := $(if $(filter 1,$(POOLING_ABLATION)),table3-pooling) $(if $(filter 1,$(CLOSED_LOOP)),table3-closed-loop)
 CLOSED_LOOP_PARAMS := $(if $(filter 1,$(CLOSED_LOOP)),-p closed_loop True)
 PARAMS_table3_maze2d_ltl := -p n_shards $(SHARDS) $(ABLATION_PARAMS) $(CLOSED_LOOP_PARAMS)
 SHARD_NOTEBOOKS := $(if $(filter-out 1,$(SHARDS)),$(foreach k,$(shell seq 0 $$(($(SHARDS) - 1))),results/notebooks/shards/table3_maze2d_ltl_$(PROFILE)_$(k)of$(SHARDS).ipynb))

@@ -1,15 +1,17 @@
 """Table III's rows for named methods on one maze, through the table's own trial cache.
 
-    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--shard K N] [--csv results/closed_loop_umaze_laptop.csv]
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--shard K N] [--replan first_plan=planner ...] [--csv results/closed_loop_umaze_laptop.csv]
 
 `ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
 noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
 the ones `make table3 CLOSED_LOOP=1` prints for these methods, and that notebook later reads
 the cached trials instead of planning again. One markdown row per method and set, exact LTLf.
+`--replan FIELD=VALUE` changes fields of the profile's `replan` section (`ReplanConfig`).
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import time
 from pathlib import Path
 
@@ -32,10 +34,15 @@ def main() -> None:
     ap.add_argument("--sets", nargs="+", default=None, help="formula sets (default both: train test)")
     ap.add_argument("--shard", nargs=2, type=int, default=(0, 1), metavar=("K", "N"),
                     help="plan formulas K, K + N, ... only (N processes side by side; cached per shard)")
+    ap.add_argument("--replan", nargs="+", default=[], metavar="FIELD=VALUE",
+                    help="override fields of the profile's replan section, e.g. first_plan=planner")
     ap.add_argument("--csv", default=None, help="also write the rows in the tidy schema to this CSV")
     args = ap.parse_args()
-    run = Run(get_profile(args.profile))
-    print(f"{args.maze}, profile {args.profile}, {torch.get_num_threads()} torch threads\n")
+    profile = get_profile(args.profile)
+    if args.replan:
+        profile = profile.override(replan=dict(_field(item) for item in args.replan))
+    run = Run(profile)
+    print(f"{args.maze}, profile {args.profile}, replan {profile.replan}, {torch.get_num_threads()} torch threads\n")
     print("| method | formulas | " + " | ".join(METRICS) + " | minutes |\n|---|---|" + "---|" * (len(METRICS) + 1))
     tidy = []
     for method in args.methods:
@@ -49,6 +56,17 @@ def main() -> None:
     if args.csv:
         with verified_file(Path(args.csv), record=False) as tmp:
             pd.concat(tidy, ignore_index=True).to_csv(tmp, index=False)
+
+
+def _field(item: str) -> tuple[str, object]:
+    """FIELD=VALUE -> (field, value): a Python literal, else the string."""
+    name, sep, text = item.partition("=")
+    if not sep:
+        raise SystemExit(f"--replan takes FIELD=VALUE, got {item!r}")
+    try:
+        return name, ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return name, text
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ mazes = ["umaze", "medium", "large"]
 methods = ["diffuser", "ltldog_s", "ltldog_r", "ltldog_s_recompute"]  # the last: this project's variant
 pooling_ablation = False  # True: add LTLDoG-R with a mean-pooled value net (`make table3 POOLING_ABLATION=1`)
 closed_loop = False  # True: add LTLDoG-S on C1's tracked execution, open and closed loop (`make table3 CLOSED_LOOP=1`)
-closed_loop_mazes = ["umaze"]  # where (they replan with a planner trained on several plan lengths)
+closed_loop_mazes = ["umaze", "medium", "large"]  # where (they replan with a planner trained on several plan lengths)
 n_trials = None  # trials per formula (= the groups of the table); None: the profile's
 n_shards = 1  # formulas split into n shards (k, k + n, ...), each cached on its own
 shard = None  # None: every shard (cached ones are read), then the whole table; k: only shard k

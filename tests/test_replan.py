@@ -239,3 +239,28 @@ def test_a_planner_trained_on_padded_windows_replans_at_every_period(tmp_path, m
     out = replan_episodes(padded, starts, FORMULAS[:2], unguided,
                           ReplanConfig(period=padded.stride, horizon="arrival_padded"), seed=0, steps=padded.stride * 4)
     assert out.replans == 3 and np.isfinite(out.states).all()
+
+
+def test_the_first_plan_can_come_from_the_profiles_planner(tmp_path, monkeypatch):
+    """`replan.first_plan="planner"`: each closed-loop episode starts from the open-loop plan (the
+    profile's planner, the same noise and guide), and only its replans come from the replanning
+    planner; a first planner of another length is refused."""
+    from ltldog.experiments.configs import FormulaSetConfig
+    from ltldog.experiments.ltl_table import maze_trials
+    from ltldog.experiments.run import Run
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    replan = {"goal_knots": "lengths", "horizon": "arrival"}
+    profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={**replan, "first_plan": "planner"})
+    run = Run(profile, progress=False)
+    rows = maze_trials(run, "umaze", ["ltldog_s_tracked", "ltldog_s_tracked_replan"], formula_sets=("train",), n_trials=1)
+    open_loop, closed = (rows[rows.method == m].reset_index(drop=True) for m in ("ltldog_s_tracked", "ltldog_s_tracked_replan"))
+    for column in ("planning_sat", "wall_cross", "goal_reached"):  # judged on the first plans
+        np.testing.assert_array_equal(open_loop[column], closed[column])
+    with pytest.raises(ValueError, match="first_plan"):
+        ReplanConfig(first_plan="open")
+    planner = run.planner("umaze")
+    shorter = planner.with_knots(planner.knots - planner.knot_multiple)
+    with pytest.raises(ValueError, match="first planner plans"):
+        replan_episodes(planner, mp.random_starts(planner.maze, 1, seed=0), FORMULAS[:1], unguided, ReplanConfig(),
+                        seed=0, first_planner=shorter)

@@ -219,6 +219,7 @@ class C2Config:
 GENTLE_C2 = C2Config(p_gain=10.0)
 
 
+FIRST_PLANNERS = ("replanner", "planner")
 HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "arrival_rounded", "arrival_padded", "fixed")
 
 
@@ -241,13 +242,18 @@ class ReplanConfig:
     "fixed" (the whole horizon ahead at every replan). `goal_knots`: the planner the closed
     loop plans with, the profile's with `PlannerConfig.goal_knots` set to this ("lengths":
     trained on several plan lengths, so that every replan's length is in distribution;
-    "padded": on every length, padded)."""
+    "padded": on every length, padded). `first_plan`: which planner plans each episode's first
+    plan: "replanner" (that one) or "planner" (the profile's own, so the first plan is the
+    open-loop plan and only the replans come from the replanning planner)."""
     period: int = 32
     warm_depth: float = 0.25
     horizon: str = "remaining"
     goal_knots: str = field(default="last", metadata={"key": "unless_default"})
+    first_plan: str = field(default="replanner", metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
+        if self.first_plan not in FIRST_PLANNERS:
+            raise ValueError(f"ReplanConfig.first_plan must be one of {FIRST_PLANNERS}, got {self.first_plan!r}")
         if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in HORIZON_POLICIES:
             raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon one of "
                              f"{HORIZON_POLICIES}, got {self}")

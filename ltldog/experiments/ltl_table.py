@@ -91,8 +91,10 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
         if closed_loop and controller != "C1":
             raise ValueError(f"{method} executes closed loop with controller C1, not {controller}")
         plans_with = replanning_planner(run, maze_name) if closed_loop else planner
+        first = planner if closed_loop and profile.replan.first_plan == "planner" else None
         if goal_cell is not None:
             plans_with = plans_with.on(plans_with.maze.with_goal(goal_cell))
+            first = first and first.on(first.maze.with_goal(goal_cell))
         goal = {} if goal_cell is None else {"goal_cell": [int(v) for v in goal_cell]}
         for set_name in formula_sets:
             key = artifact_key("maze-trials", method=method, planner=plans_with.identity, sampling=profile.sampling,
@@ -107,13 +109,14 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
             stream = ("ltl", maze_name, set_name, k, *goal.get("goal_cell", ()))
 
             def make(method=method, settings=settings, set_name=set_name, chosen=chosen, stream=stream,
-                     closed_loop=closed_loop, planner=plans_with):
+                     closed_loop=closed_loop, planner=plans_with, first=first):
                 per_row, trial = repeat_trials(chosen, n_trials)
                 starts_seed = seeds.stream(run.seed, "starts", *stream)
                 noise_seed = seeds.stream(run.seed, "noise", *stream)
                 starts = mp.random_starts(planner.maze, len(per_row), seed=starts_seed)
                 if closed_loop:
-                    metrics = closed_loop_metrics(planner, starts, per_row, settings, profile, noise_seed, run.progress)
+                    metrics = closed_loop_metrics(planner, starts, per_row, settings, profile, noise_seed, run.progress,
+                                                  first_planner=first)
                 else:
                     counter = EvaluationCounter(planner)
                     guide, refiner = method_guides(settings, planner, per_row, progress=run.progress)
@@ -140,14 +143,16 @@ def replanning_planner(run: Run, maze_name: str) -> Planner:
     return run.planner(maze_name, run.profile.replan.goal_knots)
 
 
-def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool) -> dict:
+def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool,
+                        first_planner: Planner | None = None) -> dict:
     """`trial_metrics` of a closed-loop execution (`replan.replan_episodes` with the profile's
-    `replan`): the plan checks of each episode's first plan, the rollout's of what was executed,
-    and the planning cost per episode (denoiser evaluations)."""
+    `replan`; `first_planner` plans the first plans, if given): the plan checks of each
+    episode's first plan, the rollout's of what was executed, and the planning cost per episode
+    (denoiser evaluations)."""
     out = replan_episodes(planner, starts, formulas,
                           lambda now, fs: method_guides(settings, now, fs, progress=False)[0], profile.replan,
                           seed=seed, progress_bar=progress,
-                          selects=lambda now, fs: method_selection(settings, now, fs))
+                          selects=lambda now, fs: method_selection(settings, now, fs), first_planner=first_planner)
     metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None, stride=planner.stride)
     rolled = mp.satisfaction(planner.maze, out.states, formulas)
     return {**metrics, "reward": out.rewards.sum(1), "rollout_sat": rolled["exact"], "rollout_sat_dtl": rolled["dtl"],

@@ -93,12 +93,14 @@ def remaining_knots(steps: int, stride: int, full: int, multiple: int, *, up: bo
 def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[Formula],
                     guides: Callable[[Planner, list[Formula]], GuideFactory | None], config: ReplanConfig = ReplanConfig(),
                     *, seed: int, steps: int | None = None, progress_bar: bool = False,
-                    selects: Callable[[Planner, list[Formula]], Selection | None] | None = None) -> ReplanEpisodes:
+                    selects: Callable[[Planner, list[Formula]], Selection | None] | None = None,
+                    first_planner: Planner | None = None) -> ReplanEpisodes:
     """Execute one episode per start (B, 4) and formula, replanning every `config.period`
     steps with the progressed formulas; `guides(planner, formulas)` makes the guide factory of a
     list of per-row formulas for the planner of that replan (None: unguided), `selects` likewise
     its `Planner.plan` selection among several candidates (None: one plan). `steps`: the episode
-    length (default the maze's)."""
+    length (default the maze's). `first_planner`: plans the first plan instead of `planner`
+    (same horizon), which then makes only the replans."""
     selects = selects or (lambda now, fs: None)
     maze, stride = planner.maze, planner.stride
     if config.period % stride:
@@ -111,7 +113,10 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
                        round(config.warm_depth * planner.diffusion.n_diffusion_steps) - 1))
     counter, seconds, replans = EvaluationCounter(planner), 0.0, 0
     tic = time.perf_counter()
-    now = _horizon(planner, config.horizon, total, 0)
+    if first_planner is not None and (first_planner.knots, first_planner.stride) != (planner.knots, stride):
+        raise ValueError(f"the first planner plans {first_planner.knots} knots at stride {first_planner.stride}, "
+                         f"the replanning planner {planner.knots} at stride {stride}")
+    now = _horizon(first_planner or planner, config.horizon, total, 0)
     plans = now.plan(starts, guides(now, left), seed=seed, select=selects(now, left))
     seconds += time.perf_counter() - tic
     first_plans = plans

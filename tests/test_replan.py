@@ -257,6 +257,7 @@ def test_the_first_plan_can_come_from_the_profiles_planner(tmp_path, monkeypatch
     open_loop, closed = (rows[rows.method == m].reset_index(drop=True) for m in ("ltldog_s_tracked", "ltldog_s_tracked_replan"))
     for column in ("planning_sat", "wall_cross", "goal_reached"):  # judged on the first plans
         np.testing.assert_array_equal(open_loop[column], closed[column])
+    assert (closed.evaluations > open_loop.evaluations).all()  # the first plan's rows are counted too
     with pytest.raises(ValueError, match="first_plan"):
         ReplanConfig(first_plan="open")
     planner = run.planner("umaze")

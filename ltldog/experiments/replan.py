@@ -59,17 +59,20 @@ class ReplanEpisodes:
 
 
 class EvaluationCounter:
-    """Counts the rows the denoiser network sees (a forward hook), per planned episode."""
+    """Counts the rows the denoiser networks of `planners` see (forward hooks; a network shared
+    by several planners counts once)."""
 
-    def __init__(self, planner: Planner) -> None:
+    def __init__(self, *planners: Planner) -> None:
         self.rows = 0
-        self._hook = planner.diffusion.model.register_forward_hook(self._count)
+        models = {id(p.diffusion.model): p.diffusion.model for p in planners}
+        self._hooks = [model.register_forward_hook(self._count) for model in models.values()]
 
     def _count(self, module, args, output) -> None:
         self.rows += int(args[0].shape[0])
 
     def close(self) -> None:
-        self._hook.remove()
+        for hook in self._hooks:
+            hook.remove()
 
 
 def shifted(plans: np.ndarray, knots: int) -> np.ndarray:
@@ -111,7 +114,7 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
     decided = np.full(len(starts), -1)
     depth = max(0, min(planner.diffusion.n_diffusion_steps - 1,
                        round(config.warm_depth * planner.diffusion.n_diffusion_steps) - 1))
-    counter, seconds, replans = EvaluationCounter(planner), 0.0, 0
+    counter, seconds, replans = EvaluationCounter(planner, *[p for p in (first_planner,) if p is not None]), 0.0, 0
     tic = time.perf_counter()
     if first_planner is not None and (first_planner.knots, first_planner.stride) != (planner.knots, stride):
         raise ValueError(f"the first planner plans {first_planner.knots} knots at stride {first_planner.stride}, "

@@ -1,12 +1,13 @@
 """Table III's rows for named methods on one maze, through the table's own trial cache.
 
-    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--shard K N] [--replan first_plan=planner ...] [--csv results/closed_loop_umaze_laptop.csv]
+    python benchmarks/closed_loop_rows.py [MAZE] [--methods ltldog_s_tracked_walls ...] [--profile laptop] [--sets test] [--shard K N] [--replan first_plan=planner ...] [--posterior candidates=2 ...] [--csv results/closed_loop_umaze_laptop.csv]
 
 `ltl_table.maze_trials` plans the profile's formula sets with Table III's protocol (its starts,
 noise and trials per formula; closed-loop methods with its replanning planner), so the rows are
 the ones `make table3 CLOSED_LOOP=1` prints for these methods, and that notebook later reads
 the cached trials instead of planning again. One markdown row per method and set, exact LTLf.
-`--replan FIELD=VALUE` changes fields of the profile's `replan` section (`ReplanConfig`).
+`--replan FIELD=VALUE` and `--posterior FIELD=VALUE` change fields of the profile's `replan` and
+`posterior` sections.
 """
 from __future__ import annotations
 
@@ -36,13 +37,16 @@ def main() -> None:
                     help="plan formulas K, K + N, ... only (N processes side by side; cached per shard)")
     ap.add_argument("--replan", nargs="+", default=[], metavar="FIELD=VALUE",
                     help="override fields of the profile's replan section, e.g. first_plan=planner")
+    ap.add_argument("--posterior", nargs="+", default=[], metavar="FIELD=VALUE",
+                    help="override fields of the profile's posterior section, e.g. candidates=2")
     ap.add_argument("--csv", default=None, help="also write the rows in the tidy schema to this CSV")
     args = ap.parse_args()
     profile = get_profile(args.profile)
-    if args.replan:
-        profile = profile.override(replan=dict(_field(item) for item in args.replan))
+    for section in ("replan", "posterior"):
+        if getattr(args, section):
+            profile = profile.override(**{section: dict(_field(item) for item in getattr(args, section))})
     run = Run(profile)
-    print(f"{args.maze}, profile {args.profile}, replan {profile.replan}, {torch.get_num_threads()} torch threads\n")
+    print(f"{args.maze}, profile {args.profile}, replan {profile.replan}, candidates {profile.posterior.candidates}, {torch.get_num_threads()} torch threads\n")
     print("| method | formulas | " + " | ".join(METRICS) + " | minutes |\n|---|---|" + "---|" * (len(METRICS) + 1))
     tidy = []
     for method in args.methods:
@@ -62,7 +66,7 @@ def _field(item: str) -> tuple[str, object]:
     """FIELD=VALUE -> (field, value): a Python literal, else the string."""
     name, sep, text = item.partition("=")
     if not sep:
-        raise SystemExit(f"--replan takes FIELD=VALUE, got {item!r}")
+        raise SystemExit(f"--replan and --posterior take FIELD=VALUE, got {item!r}")
     try:
         return name, ast.literal_eval(text)
     except (ValueError, SyntaxError):

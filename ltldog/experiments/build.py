@@ -143,11 +143,11 @@ def artifact_path(profile: Profile, spec: str, seed: int = 0):
     if kind == "data":
         return dataset_folder(profile, maze_name, seed)
     if kind in ("planner", "replanner"):
-        return planner_folder(_planner_profile(profile, kind), maze_name, seed)[0] / "model.pt"
+        return planner_folder(planner_profile(profile, kind), maze_name, seed)[0] / "model.pt"
     return value_model_folder(value_model_spec_of(profile, kind, maze_name, pool, seed))[0] / "model.pt"
 
 
-def _planner_profile(profile: Profile, kind: str) -> Profile:
+def planner_profile(profile: Profile, kind: str) -> Profile:
     """The profile a planner job trains under: the closed loop's planner for a replanner job."""
     from .planner import replanning_profile
 
@@ -200,7 +200,7 @@ def run_job(profile_name: str, spec: str, seed: int = 0, progress: bool = False)
     if kind == "data":
         ensure_dataset(profile, maze_name, seed, progress=progress)
     elif kind in ("planner", "replanner"):
-        ensure_planner(_planner_profile(profile, kind), maze_name, seed, progress=progress)
+        ensure_planner(planner_profile(profile, kind), maze_name, seed, progress=progress)
     else:
         ensure_value_model(value_model_spec_of(profile, kind, maze_name, pool, seed), progress=progress)
     return time.perf_counter() - tic

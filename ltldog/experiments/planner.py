@@ -251,12 +251,17 @@ def planner_folder(profile: Profile, maze_name: str, seed: int = 0):
     return artifacts() / "models" / f"diffuser-{maze_name}-{config_hash(identity)}", identity
 
 
+def with_goal_knots(profile: Profile, goal_knots: str) -> Profile:
+    """`profile` with `PlannerConfig.goal_knots` set to `goal_knots` (itself if already so)."""
+    if goal_knots == profile.planner.goal_knots:
+        return profile
+    return profile.override(planner={"goal_knots": goal_knots})
+
+
 def replanning_profile(profile: Profile) -> Profile:
     """`profile` with the planner the closed loop plans with (`PlannerConfig.goal_knots` set to
     `replan.goal_knots`, e.g. a planner trained on several plan lengths)."""
-    if profile.replan.goal_knots == profile.planner.goal_knots:
-        return profile
-    return profile.override(planner={"goal_knots": profile.replan.goal_knots})
+    return with_goal_knots(profile, profile.replan.goal_knots)
 
 
 def ensure_planner(profile: Profile, maze_name: str, seed: int = 0, *, device: str | torch.device = "cpu",
@@ -321,4 +326,4 @@ def load_planner(path, sampling: SamplingConfig = SamplingConfig(), identity: di
 
 
 __all__ = ["ArtifactMismatch", "Planner", "Policy", "Selection", "build_diffusion", "ensure_planner", "load_planner", "replanning_profile",
-           "planner_identity"]
+           "planner_identity", "with_goal_knots"]

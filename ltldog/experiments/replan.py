@@ -114,12 +114,13 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
     decided = np.full(len(starts), -1)
     depth = max(0, min(planner.diffusion.n_diffusion_steps - 1,
                        round(config.warm_depth * planner.diffusion.n_diffusion_steps) - 1))
-    counter, seconds, replans = EvaluationCounter(planner, *[p for p in (first_planner,) if p is not None]), 0.0, 0
-    tic = time.perf_counter()
-    if first_planner is not None and (first_planner.knots, first_planner.stride) != (planner.knots, stride):
+    first_planner = first_planner or planner
+    if (first_planner.knots, first_planner.stride) != (planner.knots, stride):
         raise ValueError(f"the first planner plans {first_planner.knots} knots at stride {first_planner.stride}, "
                          f"the replanning planner {planner.knots} at stride {stride}")
-    now = _horizon(first_planner or planner, config.horizon, total, 0)
+    counter, seconds, replans = EvaluationCounter(planner, first_planner), 0.0, 0
+    tic = time.perf_counter()
+    now = _horizon(first_planner, config.horizon, total, 0)
     plans = now.plan(starts, guides(now, left), seed=seed, select=selects(now, left))
     seconds += time.perf_counter() - tic
     first_plans = plans

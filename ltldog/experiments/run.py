@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from .planner import Planner, ensure_planner
+from .planner import Planner, ensure_planner, with_goal_knots
 from .profiles import Profile
 
 
@@ -34,7 +34,7 @@ class Run:
             goal_knots = None  # the profile's own planner, loaded once
         key = (maze_name, goal_knots)
         if key not in self._planners:
-            profile = self.profile if goal_knots is None else self.profile.override(planner={"goal_knots": goal_knots})
+            profile = self.profile if goal_knots is None else with_goal_knots(self.profile, goal_knots)
             self._planners[key] = ensure_planner(profile, maze_name, self.seed, device=self.device,
                                                  progress=self.progress)
         return self._planners[key]

@@ -167,8 +167,8 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
     {maze: its manifest entry}. The wall time of the whole build goes into each entry. `kind`
     "replanner": the closed loop's planners instead (`planner.replanning_profile`)."""
     from . import maze_planning as mp
-    from .build import build, job_profile
-    from .planner import ensure_planner, planner_folder, replanning_profile
+    from .build import build, job_profile, planner_profile
+    from .planner import ensure_planner, planner_folder
     from .profiles import get_profile
 
     os.environ["LTLDOG_SHIPPED"] = "0"  # inherited by the build's worker processes
@@ -177,8 +177,8 @@ def ship_planners(profile_name: str, mazes: Sequence[str], *, workers: int, comm
     minutes = (time.perf_counter() - tic) / 60
     out = {}
     for maze_name in mazes:
-        profile = job_profile(get_profile(profile_name), maze_name)  # a room's own data, horizon and length
-        profile = replanning_profile(profile) if kind == "replanner" else profile
+        # a room's own data, horizon and length; a replanner's goal knots
+        profile = planner_profile(job_profile(get_profile(profile_name), maze_name), kind)
         planner = ensure_planner(profile, maze_name, progress=False)
         folder = planner_folder(profile, maze_name)[0]
         checks = {**mp.plan_check(planner, profile.evaluation.starts), "build_minutes": round(minutes, 1),

@@ -32,12 +32,38 @@ def test_a_replanner_job_builds_the_closed_loops_planner():
     laptop = get_profile("laptop")
     assert build.parse_job("replanner:large") == ("replanner", "large", None)
     replanning = laptop.override(planner={"goal_knots": laptop.replan.goal_knots})
-    path = build.artifact_path(laptop, "replanner:large")
-    assert path == planner_folder(replanning, "large")[0] / "model.pt"
+    assert build.artifact_path(laptop, "replanner:medium") == planner_folder(replanning, "medium")[0] / "model.pt"
+    path = build.artifact_path(laptop, "replanner:large")  # fine-tuned from the planner (replan.fine_tune)
+    assert path != planner_folder(replanning, "large")[0] / "model.pt"
     assert path != build.artifact_path(laptop, "planner:large")
-    assert build.cost(laptop, "replanner:large") == build.cost(laptop, "planner:large")
+    assert build.cost(laptop, "replanner:medium") == build.cost(laptop, "planner:medium")
+    assert build.cost(laptop, "replanner:large") < build.cost(laptop, "planner:large")  # a fine-tune
     with pytest.raises(ValueError, match="bad job"):
         build.parse_job("replanner:umaze:mean")
+
+
+def test_a_fine_tuned_replanner_starts_from_the_open_loop_planners_weights(tmp_path, monkeypatch):
+    """`replan.fine_tune`: the replanner trains from the planner's EMA weights; at a zero rate
+    it keeps them exactly, and its cache key names the planner it started from."""
+    import torch
+
+    from ltldog.experiments.planner import ensure_planner, planner_folder, replanning_profile
+
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke").override(replan={"goal_knots": "lengths", "fine_tune": {"umaze": 3}},
+                                          planner_train={"lr": 0.0})
+    planner = ensure_planner(smoke, "umaze", progress=False)
+    replanning = replanning_profile(smoke)
+    tc = replanning.planner_train
+    assert (tc.steps["umaze"], tc.cooldown["umaze"], tc.warmup["umaze"]) == (3, 3, 0)
+    assert tc.warm_from["umaze"] == planner_folder(smoke, "umaze")[0].name
+    replanner = ensure_planner(replanning, "umaze", progress=False)
+    kept = torch.load(planner_folder(replanning, "umaze")[0] / "model.pt", weights_only=True)
+    assert kept["warm_start"] == planner_folder(smoke, "umaze")[0].name
+    for (name, a), b in zip(planner.diffusion.state_dict().items(), replanner.diffusion.state_dict().values()):
+        assert torch.equal(a, b), name
+    unrelated = smoke.override(replan={"fine_tune": 0})
+    assert planner_folder(replanning_profile(unrelated), "umaze")[0] != planner_folder(replanning, "umaze")[0]
 
 
 def test_build_trains_missing_artifacts_in_workers_once(tmp_path, monkeypatch):

@@ -55,6 +55,24 @@ def test_replanning_progresses_the_formulas_exactly_and_counts_its_cost(planner)
     assert out.seconds > 0 and set(out.decided[out.decided >= 0]) <= {40, 80, 120, 160}  # segment ends
 
 
+def test_replans_sample_their_own_number_of_candidates(planner):
+    """`ReplanConfig.candidates`: the first plan keeps the selection's candidates, the replans
+    sample that many (0: the same)."""
+    from ltldog.experiments.planner import Selection
+
+    starts = mp.random_starts(planner.maze, 2, seed=4)
+    formulas = [parse("F (p0 & p1)"), parse("F (p1 & p2)")]  # disjoint regions: open to the end
+    for replanned, expected in ((0, [3, 3, 3]), (2, [3, 2, 2])):
+        seen = []
+        select = lambda now, fs: Selection(3, lambda index: (seen.append(len(index)) or  # noqa: E731
+                                                             (lambda x: -planner.world(x)[:, -1, 0])))
+        replan_episodes(planner, starts, formulas, unguided, ReplanConfig(period=40, candidates=replanned),
+                        seed=0, steps=120, selects=select)
+        assert [n // 2 for n in seen] == expected  # candidates x the 2 open episodes' rows
+    with pytest.raises(ValueError, match="candidates"):
+        ReplanConfig(candidates=-1)
+
+
 def test_a_warm_start_visits_the_steps_below_its_depth_and_bad_starts_are_named(planner):
     cond = planner.conditions(mp.random_starts(planner.maze, 2, seed=3))
     init = planner.normalised(planner.plan(mp.random_starts(planner.maze, 2, seed=3), seed=0))
@@ -132,6 +150,13 @@ def test_decided_formulas_are_replanned_unguided(planner):
     out = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
                           ReplanConfig(period=40), seed=0, steps=80)
     assert list(out.satisfied) == [True, False, True] and list(out.decided) == [40, 40, 40]
+    kept = replan_episodes(planner, starts, [parse("true"), parse("false"), parse("p0 | !p0")], guides,
+                           ReplanConfig(period=40, decided="keep"), seed=0, steps=80)
+    assert list(kept.satisfied) == [True, False, True] and kept.evaluations < out.evaluations
+    np.testing.assert_array_equal(kept.states[:, :41], out.states[:, :41])  # the same first plans
+    assert not np.allclose(kept.states[:, 41:], out.states[:, 41:])  # then the kept plans, not new ones
+    with pytest.raises(ValueError, match="decided"):
+        ReplanConfig(decided="stop")
 
 
 def test_arrival_replans_only_where_a_plan_length_meets_the_first_plans_arrival():

@@ -167,7 +167,7 @@ def cost(profile: Profile, spec: str) -> float:
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
-    train = profile.planner_train if kind in ("planner", "replanner") else profile.value_train
+    train = planner_profile(profile, kind).planner_train if kind in ("planner", "replanner") else profile.value_train
     return for_maze(train, maze_name).steps * profile.knots(maze_name)
 
 

@@ -83,7 +83,9 @@ class TrainConfig:
     """One training run of `ltldog.experiments.train.train`: Adam at a constant rate after a
     linear warm-up (falling linearly to zero over the last `cooldown` steps, if set), gradient
     accumulation, an EMA copy, checkpoints, bf16 autocast, and a held-out loss every
-    `eval_every` steps over `eval_batches` batches."""
+    `eval_every` steps over `eval_batches` batches. `warm_from` (a planner's): the cache name of
+    a trained planner (`artifacts/models/NAME`, or its shipped weights) whose EMA weights the run
+    starts from, with a fresh Adam ("": the network's seeded initialisation)."""
     steps: int | dict[str, int]
     batch_size: int
     lr: float = 2e-4
@@ -97,6 +99,7 @@ class TrainConfig:
     eval_every: int = 1000
     eval_batches: int = 4
     cooldown: int = field(default=0, metadata={"key": "unless_default"})
+    warm_from: str | dict[str, str] = field(default="", metadata={"key": "unless_default"})
 
 
 @dataclass(frozen=True)
@@ -220,6 +223,7 @@ GENTLE_C2 = C2Config(p_gain=10.0)
 
 
 FIRST_PLANNERS = ("replanner", "planner")
+DECIDED_POLICIES = ("replan", "keep")
 HORIZON_POLICIES = ("pinned", "remaining", "within", "arrival", "arrival_rounded", "arrival_padded", "fixed")
 
 
@@ -244,17 +248,31 @@ class ReplanConfig:
     trained on several plan lengths, so that every replan's length is in distribution;
     "padded": on every length, padded). `first_plan`: which planner plans each episode's first
     plan: "replanner" (that one) or "planner" (the profile's own, so the first plan is the
-    open-loop plan and only the replans come from the replanning planner)."""
+    open-loop plan and only the replans come from the replanning planner). `fine_tune`: for a
+    maze where it is above 0, the replanning planner is not trained from scratch but from the
+    open-loop planner's weights, that many steps at a rate falling linearly to zero.
+    `decided`: what an episode whose formula is decided (true or false) does at a replan,
+    "replan" (an unguided plan to the goal) or "keep" (it goes on with its current plan, at no
+    cost). `candidates`: the plans a selecting method samples per start at each replan (0: as
+    many as for the first plan, `PosteriorConfig.candidates`)."""
     period: int = 32
-    warm_depth: float = 0.25
+    warm_depth: float | dict[str, float] = 0.25
     horizon: str = "remaining"
     goal_knots: str = field(default="last", metadata={"key": "unless_default"})
     first_plan: str = field(default="replanner", metadata={"key": "unless_default"})
+    fine_tune: int | dict[str, int] = field(default=0, metadata={"key": "unless_default"})
+    decided: str = field(default="replan", metadata={"key": "unless_default"})
+    candidates: int = field(default=0, metadata={"key": "unless_default"})
 
     def __post_init__(self) -> None:
+        if self.candidates < 0:
+            raise ValueError(f"ReplanConfig.candidates must be 0 (the first plan's) or more, got {self.candidates}")
+        if self.decided not in DECIDED_POLICIES:
+            raise ValueError(f"ReplanConfig.decided must be one of {DECIDED_POLICIES}, got {self.decided!r}")
         if self.first_plan not in FIRST_PLANNERS:
             raise ValueError(f"ReplanConfig.first_plan must be one of {FIRST_PLANNERS}, got {self.first_plan!r}")
-        if self.period < 1 or not 0.0 < self.warm_depth <= 1.0 or self.horizon not in HORIZON_POLICIES:
+        depths = self.warm_depth.values() if isinstance(self.warm_depth, dict) else [self.warm_depth]
+        if self.period < 1 or not all(0.0 < d <= 1.0 for d in depths) or self.horizon not in HORIZON_POLICIES:
             raise ValueError(f"ReplanConfig needs period >= 1, 0 < warm_depth <= 1 and horizon one of "
                              f"{HORIZON_POLICIES}, got {self}")
 

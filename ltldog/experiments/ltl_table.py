@@ -19,7 +19,7 @@ from ..ltl import Formula, authors_formulas, formula_set
 from ..paths import artifacts
 from . import maze_planning as mp
 from . import seeds
-from .configs import artifact_key
+from .configs import artifact_key, for_maze
 from .methods import get_method, guidance, method_guides, method_selection
 from .planner import Planner
 from .profiles import Profile
@@ -103,7 +103,7 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
                                   else {"formula_set": profile.evaluation.formula_set}),
                                n_trials=n_trials, shard=list(shard), controller=controller,
                                c2=profile.evaluation.c2, seed=run.seed,
-                               **({"replan": profile.replan} if closed_loop else {}), **goal)
+                               **({"replan": for_maze(profile.replan, maze_name)} if closed_loop else {}), **goal)
             path = artifacts() / "trials" / f"{maze_name}-{method}-{set_name}-{k}of{n_shards}-{key}.csv"
             chosen = sets[set_name][k::n_shards]
             stream = ("ltl", maze_name, set_name, k, *goal.get("goal_cell", ()))
@@ -150,7 +150,8 @@ def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, s
     episode's first plan, the rollout's of what was executed, and the planning cost per episode
     (denoiser evaluations)."""
     out = replan_episodes(planner, starts, formulas,
-                          lambda now, fs: method_guides(settings, now, fs, progress=False)[0], profile.replan,
+                          lambda now, fs: method_guides(settings, now, fs, progress=False)[0],
+                          for_maze(profile.replan, planner.maze.name),
                           seed=seed, progress_bar=progress,
                           selects=lambda now, fs: method_selection(settings, now, fs), first_planner=first_planner)
     metrics = trial_metrics(planner.maze, out.first_plans, formulas, controller=None, stride=planner.stride)

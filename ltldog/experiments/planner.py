@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Protocol, Sequence
 
 import numpy as np
@@ -33,7 +34,7 @@ from ..models.temporal import TemporalUnet
 from ..paths import artifacts
 from . import seeds, shipped
 from .artifacts import ArtifactMismatch, build_command, build_lock, dataset_identity, ensure_dataset, load_checkpoint
-from .configs import PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
+from .configs import MAZES, PlannerConfig, SamplingConfig, artifact_identity, config_hash, for_maze
 from .maze_planning import upsample_plans
 from .profiles import Profile
 from .train import diffusion_loss, seeded, train, window_batches
@@ -260,8 +261,25 @@ def with_goal_knots(profile: Profile, goal_knots: str) -> Profile:
 
 def replanning_profile(profile: Profile) -> Profile:
     """`profile` with the planner the closed loop plans with (`PlannerConfig.goal_knots` set to
-    `replan.goal_knots`, e.g. a planner trained on several plan lengths)."""
-    return with_goal_knots(profile, profile.replan.goal_knots)
+    `replan.goal_knots`, e.g. a planner trained on several plan lengths); on the mazes of
+    `replan.fine_tune` trained from the open-loop planner's weights for that many steps (the
+    rate falling linearly to zero) instead of from scratch."""
+    derived = with_goal_knots(profile, profile.replan.goal_knots)
+    tuned, tc = profile.replan.fine_tune, profile.planner_train
+    tuned = tuned if isinstance(tuned, dict) else {m: tuned for m in MAZES}
+    tuned = {m: steps for m, steps in tuned.items() if steps > 0}
+    if not tuned or derived is profile:
+        return derived
+    mazes = sorted(set(tc.steps) if isinstance(tc.steps, dict) else set(MAZES) | set(tuned))
+
+    def per_maze(name: str, new) -> dict:
+        value = getattr(tc, name)
+        return {m: new(m) if m in tuned else (value[m] if isinstance(value, dict) else value) for m in mazes}
+
+    return derived.override(planner_train={
+        "steps": per_maze("steps", tuned.get), "cooldown": per_maze("cooldown", tuned.get),
+        "warmup": per_maze("warmup", lambda m: 0),
+        "warm_from": per_maze("warm_from", lambda m: planner_folder(profile, m)[0].name)})
 
 
 def ensure_planner(profile: Profile, maze_name: str, seed: int = 0, *, device: str | torch.device = "cpu",
@@ -291,6 +309,8 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
     diffusion = seeded(seeds.stream(seed, "init", "diffuser", maze_name), lambda: build_diffusion(config, maze, dataset.normalizer))
     meta, train_seed = {"model": identity}, seeds.stream(seed, "train", "diffuser", maze_name)
     extend, warm, warm_from = shipped.continuation(folder, tc, train_seed, meta, identity)
+    if tc.warm_from and extend is None and warm is None and not (folder / "train.pt").exists():
+        warm, warm_from = _trained_weights(tc.warm_from, dataset.normalizer)
     multiple = 2 ** (len(config.dim_mults) - 1)  # the temporal U-Net's downsampling
     state = train(diffusion, window_batches(dataset, train_index, config.goal_knots, multiple), diffusion_loss, tc,
                   folder / "train.pt", seed=train_seed, meta=meta,
@@ -302,6 +322,22 @@ def _train_planner(profile: Profile, maze_name: str, seed: int, identity: dict, 
                     "held_out_losses": state["held_out_losses"], "normalizer": dataset.normalizer.state_dict(),
                     "max_knot_step": max_knot_step(dataset), "stride": config.stride, "version": __version__,
                     "steps_per_second": state["steps_per_second"]}, tmp)
+
+
+def _trained_weights(name: str, normalizer: Normalizer) -> tuple[Path, tuple[dict, int]]:
+    """(cache folder, (float32 EMA weights, step 0)) of the trained planner cached as `name` (restored
+    from its shipped weights if the cache lacks it, even where shipped weights are off: they are
+    that very planner), for a run that starts from it (`TrainConfig.warm_from`); refused if it is
+    missing or was trained on other data."""
+    source = artifacts() / "models" / name
+    final = source / "model.pt"
+    if not final.exists() and not shipped.restore(source):
+        raise FileNotFoundError(f"TrainConfig.warm_from names planner {name!r}, which is neither in {source.parent} "
+                                f"nor shipped: build it first (`python -m ltldog.experiments.build planner:MAZE`)")
+    state = torch.load(final, weights_only=True)
+    if state["normalizer"] != normalizer.state_dict():
+        raise ArtifactMismatch(f"planner {name!r} (TrainConfig.warm_from) was trained on other data than this run's")
+    return source, ({k: v.float() if v.is_floating_point() else v for k, v in state["ema"].items()}, 0)
 
 
 def max_knot_step(dataset: WindowDataset) -> float:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from .configs import (
     MAZES, CBFConfig, DataConfig, EvalConfig, FormulaSetConfig, GeneralisationConfig, LearnedGuidanceConfig,
     PlannerConfig, PolicyConfig, PosteriorConfig, ReplanConfig, RoomsConfig, SamplingConfig, TrainConfig, ValueConfig, as_data,
-    for_maze)
+    _per_maze, for_maze)
 
 __all__ = ["MAZES", "PROFILES", "Profile", "get_profile"]
 
@@ -147,8 +147,11 @@ def _laptop() -> Profile:
         value_train=TrainConfig(steps={m: 6000 for m in MAZES}, **common),
         evaluation=EvalConfig(trials=2, avoid_groups=2),  # 2 groups of all 200 formulas; 2 x 100 avoidance trials
         # Closed loop: replans at the first plan's arrival time, by a planner trained on several
-        # plan lengths (docs/closed-loop.md).
-        replan=ReplanConfig(horizon="arrival", goal_knots="lengths"),
+        # plan lengths (docs/closed-loop.md); Large's starts from the shipped planner (6,000
+        # steps) and re-noises at 0.15 (its 800-step episodes replan more often: at 0.25 they
+        # cost 5.8x the open-loop plan's denoiser rows).
+        replan=ReplanConfig(horizon="arrival", goal_knots="lengths", warm_depth=_per_maze(0.25, 0.25, 0.15),
+                            fine_tune=_per_maze(0, 0, 6000)),
         # Rooms: the paper's stream lengths; a 512-step horizon (the ordered formula kinds need it:
         # benchmarks/room_horizon.py), 10,000 planner steps (85 min of one core each, the two rooms
         # in parallel; the weights ship in ltldog/weights/: docs/rooms.md), 4 goals x 2 starts per

@@ -24,6 +24,7 @@ is its position and velocity, so this continues the episode exactly).
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -105,6 +106,10 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
     length (default the maze's). `first_planner`: plans the first plan instead of `planner`
     (same horizon), which then makes only the replans."""
     selects = selects or (lambda now, fs: None)
+
+    def replan_selects(now: Planner, fs: list[Formula]) -> Selection | None:
+        chosen = selects(now, fs)
+        return chosen if chosen is None or not config.candidates else dataclasses.replace(chosen, candidates=config.candidates)
     maze, stride = planner.maze, planner.stride
     if config.period % stride:
         raise ValueError(f"replan period {config.period} is not a multiple of the planner's stride {stride}")
@@ -152,8 +157,9 @@ def replan_episodes(planner: Planner, starts: np.ndarray, formulas: Sequence[For
             init = shifted(plans, n // stride)[:, :now.knots]
             init = np.concatenate([init, np.repeat(init[:, -1:], now.knots - init.shape[1], 1)], 1)
             init[:, 0] = states[-1]
-            plans = _replan(now, states[-1], left, guides, selects, seed=seed + 1 + replans,
-                            init=None if config.warm_depth >= 1.0 else init, init_step=depth)
+            plans = _replan(now, states[-1], left, guides, replan_selects, seed=seed + 1 + replans,
+                            init=None if config.warm_depth >= 1.0 else init, init_step=depth,
+                            kept=init if config.decided == "keep" else None)
             seconds += time.perf_counter() - tic
             replans += 1
         bar.close()
@@ -212,12 +218,15 @@ def _rounded_arrival(planner: Planner, total: int, t: int) -> Planner | None:
 
 
 def _replan(planner: Planner, states: np.ndarray, formulas: list[Formula], guides, selects, *, seed: int,
-            init: np.ndarray | None, init_step: int) -> np.ndarray:
+            init: np.ndarray | None, init_step: int, kept: np.ndarray | None = None) -> np.ndarray:
     """New plans from `states`: the episodes whose formula is still open guided by it (and
-    selected among candidates by `selects`), the decided ones unguided (they only head for the goal)."""
+    selected among candidates by `selects`), the decided ones unguided (they only head for the
+    goal), or, given `kept` (the current plans from `states`), going on with those."""
     open_rows = np.array([verdict(f) is None for f in formulas])
     plans = np.zeros((len(states), planner.knots, 4))
-    for rows, guided in ((np.flatnonzero(open_rows), True), (np.flatnonzero(~open_rows), False)):
+    if kept is not None:
+        plans[~open_rows] = kept[~open_rows]
+    for rows, guided in ((np.flatnonzero(open_rows), True), (np.flatnonzero(~open_rows) if kept is None else [], False)):
         if len(rows):
             chosen = [formulas[i] for i in rows]
             plans[rows] = planner.plan(states[rows], guides(planner, chosen) if guided else None,

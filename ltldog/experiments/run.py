@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from .planner import Planner, ensure_planner, with_goal_knots
+from .planner import Planner, ensure_planner, replanning_profile, with_goal_knots
 from .profiles import Profile
 
 
@@ -29,12 +29,14 @@ class Run:
         return dataclasses.replace(self, profile=profile, _planners=self._planners if same else {})
 
     def planner(self, maze_name: str, goal_knots: str | None = None) -> Planner:
-        """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given)."""
+        """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given: with
+        `replan.goal_knots`, the closed loop's, `planner.replanning_profile`)."""
         if goal_knots == self.profile.planner.goal_knots:
             goal_knots = None  # the profile's own planner, loaded once
         key = (maze_name, goal_knots)
         if key not in self._planners:
-            profile = self.profile if goal_knots is None else with_goal_knots(self.profile, goal_knots)
+            profile = (self.profile if goal_knots is None else replanning_profile(self.profile)
+                       if goal_knots == self.profile.replan.goal_knots else with_goal_knots(self.profile, goal_knots))
             self._planners[key] = ensure_planner(profile, maze_name, self.seed, device=self.device,
                                                  progress=self.progress)
         return self._planners[key]

@@ -270,7 +270,7 @@ def replanning_profile(profile: Profile) -> Profile:
     tuned = {m: steps for m, steps in tuned.items() if steps > 0}
     if not tuned or derived is profile:
         return derived
-    mazes = sorted(set(tc.steps) if isinstance(tc.steps, dict) else set(MAZES) | set(tuned))
+    mazes = sorted((set(tc.steps) if isinstance(tc.steps, dict) else set(MAZES)) | set(tuned))
 
     def per_maze(name: str, new) -> dict:
         value = getattr(tc, name)

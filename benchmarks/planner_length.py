@@ -9,7 +9,8 @@ The laptop profile with the named planner / planner_train fields changed trains 
 `--every` through the artifact cache: each length is its own cached planner, and a longer one
 goes on from the shorter one's checkpoint (`train.shorter_run`), so the study resumes where an
 interrupted run stopped and costs one training of the longest length. Prints one markdown row
-per length until `--minutes` of training have been spent. `--shelve` keeps the latest length's
+per length until `--minutes` of training have been spent (a resumed study counts its shelved
+minutes, so going on needs a `--minutes` above them). `--shelve` keeps the latest length's
 EMA weights on `benchmarks/state/` (`ltldog.experiments.shipped`): a fresh clone (a later
 session) goes on from there instead of from step 0. With `cooldown=N` among the training
 fields the study trains one length: the constant-rate run it finds (shelved, or step 0) and N
@@ -61,6 +62,9 @@ def main() -> None:
         steps, spent = entry["steps"], 60 * entry["checks"]["training_minutes"]
         print(f"going on from {kept} ({steps} steps, {spent / 60:.1f} min)\n")
     cooldown = parse_fields(args.train).get("cooldown", 0)
+    if spent >= 60 * args.minutes:
+        sys.exit(f"the shelved run has already trained {spent / 60:.1f} min, at least --minutes {args.minutes:g}: "
+                 f"pass a larger --minutes to go on")
     while spent < 60 * args.minutes:
         steps += cooldown or args.every
         profile = at(steps)

@@ -337,7 +337,7 @@ def _trained_weights(name: str, normalizer: Normalizer) -> tuple[Path, tuple[dic
     state = torch.load(final, weights_only=True)
     if state["normalizer"] != normalizer.state_dict():
         raise ArtifactMismatch(f"planner {name!r} (TrainConfig.warm_from) was trained on other data than this run's")
-    return source, ({k: v.float() if v.is_floating_point() else v for k, v in state["ema"].items()}, 0)
+    return source, (shipped.float32(state["ema"]), 0)
 
 
 def max_knot_step(dataset: WindowDataset) -> float:

@@ -102,6 +102,11 @@ def shelve(model_path: Path, shelf: Path | None = None, *, command: str, checks:
     return Path(shelf) / name
 
 
+def float32(ema: dict) -> dict:
+    """EMA weights with every floating-point tensor in float32 (the shelves hold them in 16 bits)."""
+    return {k: v.float() if v.is_floating_point() else v for k, v in ema.items()}
+
+
 def restore(folder: Path, shelf: Path | None = None) -> bool:
     """Write the shelved weights of cache `folder` as `folder/model.pt` (float32); False if
     `shelf` (default: the shipped weights) has none for it."""
@@ -109,7 +114,7 @@ def restore(folder: Path, shelf: Path | None = None) -> bool:
     if path is None:
         return False
     state = torch.load(path, weights_only=True)
-    state["ema"] = {k: v.float() if v.is_floating_point() else v for k, v in state["ema"].items()}
+    state["ema"] = float32(state["ema"])
     state["shipped"] = str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
     with verified_file(Path(folder) / "model.pt") as tmp:
         torch.save(state, tmp)
@@ -144,8 +149,7 @@ def warm_weights(identity: dict) -> tuple[Path, tuple[dict, int]] | None:
         path = warm_start(identity, shelf)
         if path is not None:
             kept = torch.load(path, weights_only=True)
-            ema = {k: v.float() if v.is_floating_point() else v for k, v in kept["ema"].items()}
-            return path, (ema, kept["config"]["train"]["steps"])
+            return path, (float32(kept["ema"]), kept["config"]["train"]["steps"])
     return None
 
 
@@ -249,4 +253,4 @@ if __name__ == "__main__":
     main()
 
 
-__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start", "warm_weights", "continuation"]
+__all__ = ["TRAINING_STATE", "WEIGHTS", "enabled", "float32", "length_free", "manifest", "restore", "shelve", "ship_planners", "ship_policies", "shelved", "warm_start", "warm_weights", "continuation"]

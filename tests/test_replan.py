@@ -132,7 +132,7 @@ def test_closed_loop_methods_are_table_rows_with_their_cost(planner, tmp_path, m
 
     monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
     profile = SMOKE.override(evaluation={"formula_set": FormulaSetConfig(n=5)}, replan={"period": 160})
-    monkeypatch.setattr(Run, "planner", lambda self, maze_name, goal_knots=None: planner)
+    monkeypatch.setattr(Run, "planner", lambda self, maze_name, replanning=False: planner)
     rows = maze_trials(Run(profile, progress=False), "umaze", ["ltldog_s_recompute", "ltldog_s_replan"],
                        formula_sets=("train",), n_trials=1)
     by = rows.groupby("method")

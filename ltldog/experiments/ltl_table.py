@@ -139,8 +139,8 @@ def maze_trials(run: Run, maze_name: str, methods: Sequence[str] = PAPER_METHODS
 
 
 def replanning_planner(run: Run, maze_name: str) -> Planner:
-    """The planner closed-loop methods plan with: the run's, with `replan.goal_knots`."""
-    return run.planner(maze_name, run.profile.replan.goal_knots)
+    """The planner closed-loop methods plan with (`planner.replanning_profile`)."""
+    return run.planner(maze_name, replanning=True)
 
 
 def closed_loop_metrics(planner, starts, formulas, settings, profile: Profile, seed: int, progress: bool,

@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from .planner import Planner, ensure_planner, replanning_profile, with_goal_knots
+from .planner import Planner, ensure_planner, planner_folder, replanning_profile
 from .profiles import Profile
 
 
@@ -28,15 +28,13 @@ class Run:
         same = all(getattr(profile, s) == getattr(self.profile, s) for s in PLANNER_SECTIONS)
         return dataclasses.replace(self, profile=profile, _planners=self._planners if same else {})
 
-    def planner(self, maze_name: str, goal_knots: str | None = None) -> Planner:
-        """The profile's planner of the maze (with `PlannerConfig.goal_knots` set, if given: with
-        `replan.goal_knots`, the closed loop's, `planner.replanning_profile`)."""
-        if goal_knots == self.profile.planner.goal_knots:
-            goal_knots = None  # the profile's own planner, loaded once
-        key = (maze_name, goal_knots)
+    def planner(self, maze_name: str, replanning: bool = False) -> Planner:
+        """The profile's planner of the maze or, with `replanning`, the closed loop's
+        (`planner.replanning_profile`), each loaded once; the replanner's slot is keyed by its
+        config identity, so a profile sharing the planner sections never gets another's."""
+        profile = replanning_profile(self.profile) if replanning else self.profile
+        key = (maze_name, None if profile is self.profile else planner_folder(profile, maze_name, self.seed)[0].name)
         if key not in self._planners:
-            profile = (self.profile if goal_knots is None else replanning_profile(self.profile)
-                       if goal_knots == self.profile.replan.goal_knots else with_goal_knots(self.profile, goal_knots))
             self._planners[key] = ensure_planner(profile, maze_name, self.seed, device=self.device,
                                                  progress=self.progress)
         return self._planners[key]

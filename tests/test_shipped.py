@@ -184,3 +184,22 @@ def test_a_fresh_cache_finds_the_shipped_laptop_policies_and_trains_nothing(task
     policy.sampling_steps = 4
     history = pusht.lowdim_obs(pusht_policy.start_snapshots([100000])[:, None, [0, 1, 4, 5, 6]].repeat(2, 1))
     assert policy.identity == identity and np.isfinite(policy.act(history, generator=torch.Generator().manual_seed(0))).all()
+
+
+def _fake_model(folder, steps: int, cooldown: int = 0):
+    """A cache `model.pt` holding only what `shipped.shelve` reads."""
+    folder.mkdir(parents=True)
+    train = {"steps": steps, "batch_size": 8, "lr": 1e-3, **({"cooldown": cooldown} if cooldown else {})}
+    torch.save({"config": {"kind": "diffuser", "maze": "umaze", "train": train},
+                "ema": {"w": torch.zeros(2)}, "losses": [0.0] * 20}, folder / "model.pt")
+    return folder / "model.pt"
+
+
+def test_a_shelf_keeps_one_length_of_a_training_but_every_cool_down(tmp_path):
+    shelf = tmp_path / "shelf"
+    for name, steps, cooldown in [("a", 10, 0), ("b", 20, 0), ("c", 30, 10), ("d", 40, 10)]:
+        shipped.shelve(_fake_model(tmp_path / name, steps, cooldown), shelf, command="test")
+    # the constant-rate run at 20 steps replaced its 10-step length; the two cool-downs (from 20
+    # and from 30 constant-rate steps) are different trainings and both stay
+    assert sorted(shipped.manifest(shelf)) == ["b.pt", "c.pt", "d.pt"]
+    assert sorted(p.name for p in shelf.glob("*.pt")) == ["b.pt", "c.pt", "d.pt"]

@@ -29,7 +29,7 @@ import torch
 from ..envs.rooms import ROOMS
 from ..integrity import digest, verified_file
 from ..paths import REPO
-from .configs import config_hash
+from .configs import as_data, config_hash
 from .train import shorter_run, starts, without_steps
 
 WEIGHTS = REPO / "ltldog" / "weights"
@@ -123,8 +123,10 @@ def restore(folder: Path, shelf: Path | None = None) -> bool:
 
 def length_free(identity: dict) -> str:
     """The config key of `identity` with every training length removed: two models equal
-    under it are the same training stopped at different steps."""
-    return config_hash(without_steps(identity))
+    under it are the same training stopped at different steps. A run that ends in a cool-down
+    keeps its length (its rate schedule depends on it): cool-downs of other lengths, or from
+    another start, are other trainings."""
+    return config_hash(identity if as_data(identity).get("train", {}).get("cooldown") else without_steps(identity))
 
 
 def warm_start(identity: dict, shelf: Path | None = None) -> Path | None:

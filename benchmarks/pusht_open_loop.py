@@ -28,6 +28,7 @@ import numpy as np
 
 from ltldog.data.pusht import episodes, load_demos
 from ltldog.data.pusht_expert import ExpertConfig, solve
+from ltldog.envs import pusht
 from ltldog.envs.pusht_batch import BatchWorld
 from ltldog.experiments.configs import for_maze
 from ltldog.experiments.profiles import get_profile
@@ -69,9 +70,7 @@ def replay(actions: list[np.ndarray], first: np.ndarray, sigma: float, mode: str
         angle = rng.uniform(0, 2 * np.pi, n)
         plan = plan + sigma * np.stack([np.cos(angle), np.sin(angle)], 1)[:, None]
     world = BatchWorld(n)
-    snaps = np.zeros((n, 10))
-    snaps[:, 0:2], snaps[:, 4:7] = first[:, 0:2], first[:, 2:5]
-    world.load(snaps)
+    world.load(pusht.at_rest(first))
     states = [world_states(world)]
     for target in plan.transpose(1, 0, 2):
         world.step(target)
@@ -118,7 +117,7 @@ def replay_study(n_episodes: int, sigmas: list[float], strides: list[int], max_r
 
 
 def replan_study(executed: list[int], n_starts: int, h16: bool) -> None:
-    starts = list(range(100000, 100000 + n_starts))
+    starts = get_profile("laptop").evaluation.pusht_seeds(n_starts)  # the authors' test starts
     if h16:  # the H16 policy at its own protocol, for comparison
         run = run_episodes(ensure_policy(get_profile("laptop"), "h16", progress=False), starts)
         print(f"H16 (8 of 16 actions per plan): score {run['score'].mean():.3f}; executed actions, "

@@ -81,12 +81,20 @@ def _in_region(xy: np.ndarray) -> bool:
     return bool((label(torch.as_tensor(xy, dtype=torch.float64)) > 0).any())
 
 
+def at_rest(states: np.ndarray) -> np.ndarray:
+    """`snapshot`s (..., 10) of states (..., 5) [agent xy, block xy, block angle] with every velocity zero."""
+    states = np.asarray(states, dtype=np.float64)
+    snaps = np.zeros((*states.shape[:-1], 10))
+    snaps[..., 0:2], snaps[..., 4:7] = states[..., 0:2], states[..., 2:5]
+    return snaps
+
+
 def set_state(env: gym.Env, state: np.ndarray) -> None:
     """Put env in `state` = [agent xy, block xy, block angle], at rest: angle first, then position."""
     state = np.asarray(state, dtype=np.float64)
     if state.shape != (5,):
         raise ValueError(f"a PushT state is [agent x, agent y, block x, block y, angle], got {state.shape}")
-    restore(env, np.array([*state[:2], 0.0, 0.0, *state[2:5], 0.0, 0.0, 0.0]))
+    restore(env, at_rest(state))
 
 
 def snapshot(env: gym.Env) -> np.ndarray:

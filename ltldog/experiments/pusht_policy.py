@@ -171,10 +171,7 @@ def ensure_policy(profile: Profile, task_name: str, seed: int = 0, *, demos: str
 
 def start_snapshots(seeds: Sequence[int]) -> np.ndarray:
     """Snapshots (n, 10) at rest of the authors' test starts (`initial_state(seed, "ltl")`)."""
-    states = np.stack([pusht.initial_state(int(s), "ltl") for s in seeds])
-    snaps = np.zeros((len(states), 10))
-    snaps[:, 0:2], snaps[:, 4:7] = states[:, 0:2], states[:, 2:5]
-    return snaps
+    return pusht.at_rest(np.stack([pusht.initial_state(int(s), "ltl") for s in seeds]))
 
 
 def world_states(world: BatchWorld) -> np.ndarray:

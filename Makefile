@@ -41,8 +41,8 @@ help:
 	@echo "make pusht-policies    the same for the two PushT policies (make fig-pusht-policy, table2, table4)"
 	@echo "make pusht-demos       remake the committed PushT expert demonstrations (206 episodes)"
 	@echo "make pusht-augmented   remake the augmented PushT set (ltldog/data/assets/)"
-	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; H16 trains on it)"
-	@echo "make pusht-expert-1006 remake the 1006-episode PushT expert set (H192 trains on it)"
+	@echo "make pusht-trimmed     remake the trimmed PushT set (the copies' expert parts; the sizing study's)"
+	@echo "make pusht-expert-1006 remake the 1006-episode PushT expert set (both policies train on it)"
 	@echo "make report  one HTML page of PROFILE's executed notebooks (results/report.html)"
 	@echo "make readme  rewrite README.md's results block from the committed CSVs"
 	@echo "make smoke   every notebook at the smoke profile;  make all: every notebook at PROFILE"
@@ -95,13 +95,13 @@ PUSHT_EPISODES ?= 406
 pusht-augmented: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --workers $(WORKERS)
 
-# The augmented set's copies trimmed to their expert-continued part (H16's laptop set); it
+# The augmented set's copies trimmed to their expert-continued part (docs/pusht-policy.md); it
 # reuses the augmented build's cached copies (seconds), or makes them (about 7 min of one core).
 pusht-trimmed: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build augment --n $(PUSHT_EPISODES) --trim --out ltldog/data/assets/pusht_trimmed.zarr.zip --workers $(WORKERS)
 
 # 1006 expert episodes from seeds 0, 1, ... (the base set's 206 first; states and actions
-# only): H192's laptop set; resumable (episodes cached per seed). 32 min on 2 cores (AMD EPYC).
+# only): the laptop policies' set; resumable (episodes cached per seed). 32 min on 2 cores (AMD EPYC).
 pusht-expert-1006: $(STAMP)
 	SDL_VIDEODRIVER=dummy OMP_NUM_THREADS=1 $(PY) -m ltldog.data.pusht_build demos --n 1006 --compact --out ltldog/data/assets/pusht_expert_1006.zarr.zip --workers $(WORKERS)
 

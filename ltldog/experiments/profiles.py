@@ -157,17 +157,15 @@ def _laptop() -> Profile:
         # in parallel; the weights ship in ltldog/weights/: docs/rooms.md), 4 goals x 2 starts per
         # formula.
         rooms=RoomsConfig(train_steps=10_000, trials=2),
-        # PushT policy: an eighth of the authors' widths, 3x their rate; H16 on the shipped
-        # trimmed set (the base set plus the augmented copies' expert parts: it scores higher
-        # than the base set, which scores higher than the augmented set, at this length), H192
-        # on the shipped 1006-episode expert set (on the 406-episode augmented set its held-out
-        # loss turned up by 10,000 steps at a score of 0.20); the sizing study is in
-        # docs/pusht-policy.md (benchmarks/pusht_sizing.py).
-        policy=PolicyConfig(demos={"h16": "trimmed", "h192": "expert-1006"}, down_dims=(32, 64, 128),
-                            step_embed_dim=64),
-        policy_train=TrainConfig(steps={"h16": 18000, "h192": 10000}, batch_size={"h16": 256, "h192": 64}, lr=3e-4,
-                                 warmup=500, ema_decay=0.999, ema_every=1, ema_start=0, checkpoint_every=2000,
-                                 eval_every=2000),
+        # PushT policy: an eighth of the authors' widths, 3x their rate; both horizons on the
+        # shipped 1006-episode expert set: H16 for 24,000 steps (the length picked on tuning
+        # starts; it scores higher there than on the trimmed set at 18,000), H192 for 10,000
+        # (on the 406-episode augmented set its held-out loss turned up by 10,000 steps at a
+        # score of 0.20); the sizing study is in docs/pusht-policy.md (benchmarks/pusht_sizing.py).
+        policy=PolicyConfig(demos="expert-1006", down_dims=(32, 64, 128), step_embed_dim=64),
+        policy_train=TrainConfig(steps={"h16": 24000, "h192": 10000}, batch_size={"h16": 256, "h192": 64}, lr=3e-4,
+                                 warmup=500, ema_decay=0.999, ema_every=1, ema_start=0,
+                                 checkpoint_every={"h16": 6000, "h192": 2000}, eval_every={"h16": 6000, "h192": 2000}),
         policy_value_train=TrainConfig(steps=6000, batch_size=64, lr=1e-3, warmup=200, ema_start=500,
                                        checkpoint_every=2000, eval_every=2000))
 

@@ -4,7 +4,7 @@ starts outside the test set.
     python benchmarks/pusht_guidance.py [--method ltldog_s] [--scales 0.02 0.05 0.1 0.2]
         [--steps 5] [--starts 10] [--first-seed 200000] [--profile laptop]
         [--task h16|h192] [--every 1] [--held-out] [--replan 48:0.5 96:0.5] [--unguided]
-        [--margins 0 0.5]
+        [--margins 0 0.5] [--value-steps 12000]
 
 The profile's policy for `--task` (H16: the 10 avoidance formulas; H192: every `--every`-th of
 the 30 training Until formulas) plans each formula from `--starts` starts drawn as the test
@@ -17,7 +17,9 @@ agent positions (exact, the authors' reading), the score, sampling seconds and d
 per episode. `--replan PERIOD:DEPTH` adds, per scale, the closed loop with formula progression
 (`pusht_replan`: a replan every PERIOD actions, warm-started at DEPTH of the diffusion steps).
 LTLDoG-R's value model is the one the tables use (trained through the cache); `--margins`
-(LTLDoG-R) guides each plan until its predicted value exceeds each margin (0: the paper's).
+(LTLDoG-R) guides each plan until its predicted value exceeds each margin (0: the paper's);
+`--value-steps` trains LTLDoG-R's value model that many steps instead of the profile's (going on
+from a shorter one's checkpoint in the cache).
 """
 from __future__ import annotations
 
@@ -67,10 +69,13 @@ def main() -> None:
     ap.add_argument("--no-open-loop", action="store_true", help="only the --replan rows")
     ap.add_argument("--unguided", action="store_true", help="also a row for the unguided policy")
     ap.add_argument("--margins", type=float, nargs="+", default=[0.0], help="LTLDoG-R: guide until value > margin")
+    ap.add_argument("--value-steps", type=int, help="LTLDoG-R: the value model's training steps (default: the profile's)")
     args = ap.parse_args()
     if args.held_out and args.task != "h192":
         ap.error("--held-out is Table IV's held-out set: it needs --task h192")
     profile = get_profile(args.profile)
+    if args.value_steps:
+        profile = profile.override(policy_value_train={"steps": args.value_steps})
     policy = ensure_policy(profile, args.task, progress=False)
     training = avoidance_formulas() if args.task == "h16" else temporal_formulas()[0]
     formulas = (temporal_formulas()[1] if args.held_out else training)[::args.every]

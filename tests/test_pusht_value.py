@@ -84,6 +84,23 @@ def test_a_value_model_trains_once_and_guides_the_policy(tmp_path, monkeypatch):
     assert np.isfinite(moved).all() and not np.allclose(moved, plain)
 
 
+def test_a_longer_value_model_goes_on_from_a_shorter_ones_checkpoint(tmp_path, monkeypatch):
+    monkeypatch.setenv("LTLDOG_ARTIFACTS", str(tmp_path))
+    smoke = get_profile("smoke")
+    formulas = avoidance_formulas()[:2]
+    short = pusht_value.pusht_value_spec(smoke, "h16", formulas)
+    longer = pusht_value.pusht_value_spec(smoke.override(policy_value_train={"steps": short.train.steps + 10}),
+                                          "h16", formulas)
+    pusht_value.ensure_pusht_value(short, progress=False)
+    extended, real_train = [], pusht_value.train
+    monkeypatch.setattr(pusht_value, "train", lambda *a, **k: extended.append(k["extend"]) or real_train(*a, **k))
+    pusht_value.ensure_pusht_value(longer, progress=False)
+    assert extended == [pusht_value.pusht_value_folder(short)[0] / "train.pt"]
+    first, second = (torch.load(pusht_value.pusht_value_folder(s)[0] / "model.pt", weights_only=True)
+                     for s in (short, longer))
+    assert len(second["losses"]) == short.train.steps + 10 and second["losses"][:short.train.steps] == first["losses"]
+
+
 def test_the_posterior_variant_reads_the_actions_model_through_the_denoiser():
     from ltldog.experiments import pusht_ltl
 

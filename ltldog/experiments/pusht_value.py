@@ -11,6 +11,7 @@ graph, and regresses the target (MSE). `ensure_pusht_value(profile, "h16", formu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -34,7 +35,7 @@ from .artifacts import build_lock, load_checkpoint
 from .configs import LearnedGuidanceConfig, TargetRecipe, TrainConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
 from .pusht_policy import TASKS
-from .train import seeded, train
+from .train import seeded, shorter_run, train
 from .value_model import window_subset
 
 PROPS = tuple(pusht.REGIONS)
@@ -192,9 +193,12 @@ def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder,
             return actions, condition, graph, torch.from_numpy(chosen), torch.from_numpy(np.concatenate([p[3] for p in parts]))
         return draw
 
+    train_seed, meta = seeds.stream(spec.seed, "train", "value-pusht", spec.task), {"model": identity}
+    extend = shorter_run(Path(folder).parent.glob(f"{Path(folder).name.rsplit('-', 1)[0]}-*"), spec.train,
+                         train_seed, meta)  # a longer value model goes on from a shorter one's checkpoint
     state = train(model, batches(train_sources), lambda m, batch, gen: m.loss(batch, gen), spec.train,
-                  folder / "train.pt", seed=seeds.stream(spec.seed, "train", "value-pusht", spec.task),
-                  meta={"model": identity}, held_out=batches(held_sources), progress=progress)
+                  folder / "train.pt", seed=train_seed, meta=meta, held_out=batches(held_sources),
+                  progress=progress, extend=extend)
     with verified_file(folder / "model.pt") as tmp:
         torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
                     "held_out_losses": state["held_out_losses"], "steps_per_second": state["steps_per_second"],

@@ -32,9 +32,9 @@ class Recorder(PolicyRegressorGuide):
     record: dict = dataclasses.field(default_factory=lambda: defaultdict(list))
 
     def predict(self, diffusion, x: torch.Tensor, t: int) -> np.ndarray:
+        rows = torch.arange(x.shape[0], device=x.device)
         with torch.no_grad():
-            steps = torch.full((x.shape[0],), t, dtype=torch.long, device=x.device)
-            return self.model.net(x, steps, diffusion.model.condition, self.embedding).cpu().numpy()
+            return self.value_fn(diffusion)(x, torch.full_like(rows, t), rows).cpu().numpy()
 
     def before_step(self, diffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
         out = super().before_step(diffusion, x_t, t, cond)
@@ -68,10 +68,8 @@ def main() -> None:
         settings = dataclasses.replace(learned.guide, scale=scale)
         base = regressor_guide(model, formulas, settings)
         guide = Recorder(base.model, base.embedding, settings)
-        first = {}
         run = run_episodes(policy, starts, guide=lambda k: guide)
-        for t, calls in guide.record.items():
-            first[t] = calls[0]  # the first replan's
+        first = {t: calls[0] for t, calls in guide.record.items()}  # the first replan's
         sat = verdicts(run["states"], formulas)["exact"]
         print(f"scale {scale}: satisfied {100 * sat.mean():.1f}%, score {run['score'].mean():.3f}\n")
         print("| t | mean value before | rated <= margin before | mean value after | rated <= margin after |\n"

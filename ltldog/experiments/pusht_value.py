@@ -11,7 +11,6 @@ graph, and regresses the target (MSE). `ensure_pusht_value(profile, "h16", formu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -35,7 +34,7 @@ from .artifacts import build_lock, load_checkpoint
 from .configs import LearnedGuidanceConfig, TargetRecipe, TrainConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
 from .pusht_policy import TASKS
-from .train import seeded, shorter_run, train
+from .train import seeded, shorter_run, sibling_runs, train
 from .value_model import window_subset
 
 PROPS = tuple(pusht.REGIONS)
@@ -194,8 +193,7 @@ def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder,
         return draw
 
     train_seed, meta = seeds.stream(spec.seed, "train", "value-pusht", spec.task), {"model": identity}
-    extend = shorter_run(Path(folder).parent.glob(f"{Path(folder).name.rsplit('-', 1)[0]}-*"), spec.train,
-                         train_seed, meta)  # a longer value model goes on from a shorter one's checkpoint
+    extend = shorter_run(sibling_runs(folder), spec.train, train_seed, meta)  # a longer model goes on from a shorter one
     state = train(model, batches(train_sources), lambda m, batch, gen: m.loss(batch, gen), spec.train,
                   folder / "train.pt", seed=train_seed, meta=meta, held_out=batches(held_sources),
                   progress=progress, extend=extend)
@@ -213,11 +211,15 @@ class PolicyRegressorGuide(Guide):
     embedding: torch.Tensor  # (B, formula_dim): each batch row's formula
     settings: LearnedGuidanceConfig
 
-    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
+    def value_fn(self, diffusion: GaussianDiffusion):
+        """`value(x, steps, rows)`: the model's value of batch rows `rows` under the bound policy's observations."""
         observations = diffusion.model.condition
-        value = lambda x, steps, rows: self.model.net(x, steps, observations[rows], self.embedding[rows])  # noqa: E731
-        inner = RegressorGuide(value, scale=self.settings.scale, n_guide_steps=self.settings.n_guide_steps,
-                               t_stopgrad=self.settings.t_stopgrad, margin=self.settings.margin)
+        return lambda x, steps, rows: self.model.net(x, steps, observations[rows], self.embedding[rows])
+
+    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
+        inner = RegressorGuide(self.value_fn(diffusion), scale=self.settings.scale,
+                               n_guide_steps=self.settings.n_guide_steps, t_stopgrad=self.settings.t_stopgrad,
+                               margin=self.settings.margin)
         return inner.before_step(diffusion, x_t, t, cond)
 
 

@@ -30,7 +30,7 @@ from ..envs.rooms import ROOMS
 from ..integrity import digest, verified_file
 from ..paths import REPO
 from .configs import as_data, config_hash
-from .train import shorter_run, starts, without_steps
+from .train import shorter_run, sibling_runs, starts, without_steps
 
 WEIGHTS = REPO / "ltldog" / "weights"
 TRAINING_STATE = REPO / "benchmarks" / "state"
@@ -160,7 +160,7 @@ def continuation(folder: Path, config, seed: int, meta: dict, identity: dict):
     is a shorter cached run of the same kind (`train.shorter_run`); only when there is none and
     the run does not resume its own checkpoint, the shelved or shipped weights it warm-starts
     from (`warm_weights`, unless `enabled()` is off)."""
-    extend = shorter_run(folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*"), config, seed, meta)
+    extend = shorter_run(sibling_runs(folder), config, seed, meta)
     if extend is not None or (folder / "train.pt").exists() or not enabled():
         return extend, None, None
     return (extend, *(warm_weights(identity) or (None, None)))

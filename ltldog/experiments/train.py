@@ -137,6 +137,13 @@ def run_meta(config: TrainConfig, seed: int, meta: dict | None = None) -> dict:
     return as_data({"train": config, "seed": seed, **(meta or {})})
 
 
+def sibling_runs(folder: Path) -> Iterable[Path]:
+    """The cache folders named as `folder` (`<kind>-<name>-<key>`) but for their key: the runs a
+    longer training of the same kind and name may go on from (`shorter_run`)."""
+    folder = Path(folder)
+    return folder.parent.glob(f"{folder.name.rsplit('-', 1)[0]}-*")
+
+
 def shorter_run(folders: Iterable[Path], config: TrainConfig, seed: int, meta: dict | None = None) -> Path | None:
     """The `train.pt` among `folders` of the longest run of at most `config.steps` steps that
     is otherwise the run (`config`, `seed`, `meta`) describes, or None.

@@ -37,7 +37,7 @@ from .configs import (
     DataConfig, LearnedGuidanceConfig, TargetRecipe, TrainConfig, ValueConfig, artifact_identity, config_hash,
     for_maze)
 from .profiles import Profile
-from .train import seeded, shorter_run, train
+from .train import seeded, shorter_run, sibling_runs, train
 
 VALIDATION_WINDOWS = 1024  # held-out windows whose targets the training loop's held-out loss uses
 
@@ -260,12 +260,11 @@ def _train_value_model(model: ValueModel, spec: ValueModelSpec, task: Task, iden
             return x0, endpoint_conditions(x0), graph, torch.from_numpy(k), torch.from_numpy(values[w, k])
         return draw
 
-    name = spec.targets.maze_name
     meta, train_seed = {"model": identity}, seeds.stream(spec.targets.seed, "train", *_stream_names(spec))
     state = train(model, batches(index, targets), lambda m, batch, gen: m.loss(batch, gen), spec.train,
                   folder / "train.pt", seed=train_seed, meta=meta, held_out=batches(held, held_targets),
                   progress=progress,
-                  extend=shorter_run(folder.parent.glob(f"{spec.kind}-{name}-*"), spec.train, train_seed, meta))
+                  extend=shorter_run(sibling_runs(folder), spec.train, train_seed, meta))
     with verified_file(folder / "model.pt") as tmp:
         torch.save({"config": identity, "ema": state["ema"], "losses": state["losses"],
                     "held_out_losses": state["held_out_losses"],

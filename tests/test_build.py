@@ -168,4 +168,5 @@ def test_a_spare_worker_shares_a_guided_column_in_parts():
     assert build._shares(smoke, jobs) == ["trials:until-train:ltldog_r:share"]  # the only column in parts
     share = "trials:until-train:ltldog_r:share"
     assert build.artifact_path(smoke, share) == build.artifact_path(smoke, jobs[0])  # its work ends in the column
-    assert build.cost(smoke, jobs[1]) < build.cost(smoke, share) < build.cost(smoke, jobs[0])
+    queue = build._queue(smoke, jobs, workers=2)  # the guided columns, the unguided one, then the share
+    assert queue == [jobs[0], jobs[2], jobs[1], share] and build._queue(smoke, jobs, workers=1) == queue[:3]

@@ -63,7 +63,11 @@ TABLES = {
     "fig-pusht-policy": [f"policy:{task}" for task in POLICY_TASKS],
     "table2": [f"trials:avoid:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r", "ltldog_r_actions")],
     "table2-authors": ["trials:avoid:ltldog_s_authors"],  # `make table2 AUTHORS=1`
-    "table4": [f"trials:until-{name}:{m}" for m in ("diffusion_policy", "ltldog_s", "ltldog_r") for name in ("train", "test")],
+    # guided columns start in this order (equal cost, a stable sort): LTLDoG-R's training column, which
+    # trains the value model first, beside LTLDoG-S's, so that its held-out column finds the model built
+    "table4": [f"trials:until-{name}:{m}" for name, m in (("train", "ltldog_r"), ("train", "ltldog_s"), ("test", "ltldog_r"),
+                                                            ("test", "ltldog_s"), ("train", "diffusion_policy"),
+                                                            ("test", "diffusion_policy"))],
 }
 
 
@@ -162,8 +166,6 @@ def cost(profile: Profile, spec: str) -> float:
         return train.steps * train.batch_size / 64 * {"h16": 12, "h192": 40}[maze_name]
     if kind == "trials":  # after any policy (a trials job waits for its policy); a guided column
         return -1.0 if pool == "diffusion_policy" else -0.5  # costs 3-4x an unguided one, so it starts first
-    if kind == "trials-share":  # with its column, before the unguided ones
-        return -0.75
     profile = job_profile(profile, maze_name)
     if kind == "data":
         return for_maze(profile.data, maze_name).steps / 100
@@ -215,6 +217,15 @@ def _shares(profile: Profile, specs: Sequence[str]) -> list[str]:
             if kind == "trials" and trial_set(profile, set_name).parts(method) is not None]
 
 
+def _queue(profile: Profile, missing: list[str], workers: int) -> list[str]:
+    """`missing` longest first, then, with more than one worker, a share job for each guided
+    PushT column stepped in parts: a worker left over, at the start or once every other job has
+    started, steps that column's parts from its last one on (a finished column's share finds
+    nothing to do)."""
+    order = sorted(missing, key=lambda s: -cost(profile, s))
+    return order + (_shares(profile, order) if workers > 1 else [])
+
+
 def _built(profile: Profile, spec: str, seed: int) -> bool:
     """Whether job `spec`'s artifact exists and matches its integrity record (a damaged one
     counts as missing: its job moves it aside and builds it again)."""
@@ -230,12 +241,10 @@ def _one_thread() -> None:
 def build(profile_name: str, specs: Sequence[str], *, workers: int = 1, seed: int = 0) -> dict[str, float]:
     """Build the missing artifacts of `specs` ({job: seconds}); `workers` > 1 runs them in
     that many one-thread processes, longest first, and a worker left over shares a guided
-    PushT column's parts with its job (`trials:SET:METHOD:share`); 1 (or a single job) runs
+    PushT column's parts with its job (`trials:SET:METHOD:share`, queued last); 1 (or a single job) runs
     them here, one after another, at the default thread count."""
     profile = get_profile(profile_name)
-    missing = [s for s in dict.fromkeys(specs) if not _built(profile, s, seed)]
-    missing += _shares(profile, missing)[:max(0, workers - len(missing))]
-    missing.sort(key=lambda s: -cost(profile, s))
+    missing = _queue(profile, [s for s in dict.fromkeys(specs) if not _built(profile, s, seed)], workers)
     if workers <= 1 or len(missing) <= 1:  # one job: here, with every thread
         return {s: run_job(profile_name, s, seed, progress=True) for s in missing}
     before = os.environ.get("OMP_NUM_THREADS")

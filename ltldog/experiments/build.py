@@ -18,9 +18,9 @@ and for value models the trajectory pooling POOL (`ValueNet`; default: the profi
 `value.pool`); or policy:TASK, PushT's Diffusion Policy for TASK h16 or h192; or trials:SET:METHOD, one
 PushT method's episodes on a trial set of `pusht_ltl.TRIAL_SETS` (its value model trained
 first where the method has one: a guided PushT column costs about an hour of one core at
-`laptop`, so the PushT tables run their methods in parallel too; a worker left over, where there
-are fewer jobs than workers, steps the parts of a guided column that is cached in parts, from
-its last part on, beside the column's own job: `trials:SET:METHOD:share`). A table's jobs are the planners and value models of every method its notebook
+`laptop`, so the PushT tables run their methods in parallel too; a worker left over, at the start
+or once every other job has started, steps the parts of a guided column that is cached in parts,
+from its last part on, beside the column's own job: `trials:SET:METHOD:share`, queued last). A table's jobs are the planners and value models of every method its notebook
 runs by default; `table3-pooling` adds the value models of Table III's optional pooling
 ablation (`ltldog_r_meanpool`: POOL mean).
 """

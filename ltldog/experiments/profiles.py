@@ -167,7 +167,8 @@ def _laptop() -> Profile:
                                  warmup=500, ema_decay=0.999, ema_every=1, ema_start=0,
                                  checkpoint_every={"h16": 6000, "h192": 2000}, eval_every={"h16": 6000, "h192": 2000}),
         # LTLDoG-R's PushT value models: H192's trained twice as long (Table IV's training column
-        # 31.3% at 6,000 steps, 35.4% at 12,000; docs/pusht-ltl.md), H16's as Table II ran it.
+        # 31.3% at 6,000 steps, 32.9% at 12,000, 35.4% in one batch of other noise; docs/pusht-ltl.md),
+        # H16's as Table II ran it.
         policy_value_train=TrainConfig(steps={"h16": 6000, "h192": 12000}, batch_size=64, lr=1e-3, warmup=200, ema_start=500,
                                        checkpoint_every=2000, eval_every=2000))
 

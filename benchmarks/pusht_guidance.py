@@ -31,7 +31,7 @@ import torch
 
 from ltldog.experiments.profiles import get_profile
 from ltldog.experiments.pusht_ltl import (
-    OPEN_LOOP_METHODS, PushTClosedLoop, PushTGuidance, PushTLearned, PushTSelected, avoidance_formulas, episode_trials, over_starts,
+    OPEN_LOOP_METHODS, PushTClosedLoop, PushTGuidance, PushTSelected, avoidance_formulas, episode_trials, over_starts,
     pusht_guidance, temporal_formulas)
 from ltldog.experiments.pusht_policy import ensure_policy
 from ltldog.experiments.pusht_replan import PushTReplan
@@ -46,7 +46,7 @@ def scaled(base, scale: float, steps: int, margin: float = 0.0):
         return dataclasses.replace(base, scale=scale, n_guide_steps=steps)
     if isinstance(base, PushTSelected):
         return dataclasses.replace(base, guidance=scaled(base.guidance, scale, steps, margin))
-    return PushTLearned(base.value, dataclasses.replace(base.guide, scale=scale, n_guide_steps=steps, margin=margin))
+    return dataclasses.replace(base, guide=dataclasses.replace(base.guide, scale=scale, n_guide_steps=steps, margin=margin))
 
 
 def replan_config(text: str) -> PushTReplan:

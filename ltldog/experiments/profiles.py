@@ -56,6 +56,10 @@ class Profile:
     policy_value_train: TrainConfig = field(default_factory=lambda: TrainConfig(
         steps={"h16": 20_000, "h192": 2_000}, batch_size={"h16": 4096, "h192": 2048}, lr={"h16": 2e-4, "h192": 1e-5},
         warmup=1000, checkpoint_every=2000))
+    # the project's position models on PushT (`pusht_positions`, LTLDoG-R with the formula read
+    # exactly): the authors have none, so the paper profile trains them as its H192 value model
+    policy_positions_train: TrainConfig = field(default_factory=lambda: TrainConfig(
+        steps=2_000, batch_size=2048, lr=1e-4, warmup=1000, checkpoint_every=2000))
 
     def planner_for(self, maze_name: str) -> PlannerConfig:
         """The planner section resolved for one maze (its `knots` defined)."""
@@ -122,7 +126,9 @@ def _smoke() -> Profile:
         policy_train=TrainConfig(steps={"h16": 20, "h192": 20}, batch_size=8, ema_start=0, checkpoint_every=10,
                                  eval_every=10, eval_batches=1),
         policy_value_train=TrainConfig(steps=20, batch_size=8, ema_start=0, checkpoint_every=10, eval_every=10,
-                                       eval_batches=1))
+                                       eval_batches=1),
+        policy_positions_train=TrainConfig(steps=20, batch_size=8, ema_start=0, checkpoint_every=10, eval_every=10,
+                                           eval_batches=1))
 
 
 def _laptop() -> Profile:
@@ -170,7 +176,11 @@ def _laptop() -> Profile:
         # 31.3% at 6,000 steps, 32.9% at 12,000, 35.4% in one batch of other noise; docs/pusht-ltl.md),
         # H16's as Table II ran it.
         policy_value_train=TrainConfig(steps={"h16": 6000, "h192": 12000}, batch_size=64, lr=1e-3, warmup=200, ema_start=500,
-                                       checkpoint_every=2000, eval_every=2000))
+                                       checkpoint_every=2000, eval_every=2000),
+        # the position models (`ltldog_r_positions`): a full U-Net, 0.26 s a step of one EPYC thread
+        # at batch 64, so 4,000 steps (about 18 min)
+        policy_positions_train=TrainConfig(steps=4000, batch_size=64, lr=1e-3, warmup=200, ema_start=500,
+                                           checkpoint_every=2000, eval_every=1000))
 
 
 PROFILES = {"smoke": _smoke(), "laptop": _laptop(), "paper": Profile("paper")}

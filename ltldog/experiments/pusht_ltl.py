@@ -32,6 +32,7 @@ from ..paths import artifacts
 from . import seeds
 from .configs import LearnedGuidanceConfig, config_hash, for_maze
 from .pusht_policy import DiffusionPolicy, PlanSelection, cached_arrays, policy_folder, run_episodes
+from .pusht_positions import PushTPositionSpec, ensure_pusht_positions, position_guide, pusht_position_spec
 from .pusht_replan import PushTReplan, progressed_episodes
 from .pusht_value import (PushTValueSpec, ensure_pusht_value, posterior_regressor_guide, pusht_value_spec,
                           regressor_guide, value_score)
@@ -151,7 +152,10 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            # variant; the margin chosen on the tuning starts, docs/pusht-ltl.md: 26% at 0, 40% at 0.3)
            ("ltldog_r_margin", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2, margin=0.3),
            # LTLDoG-R's guide as the authors', its value model also trained on LTLDoG-S's plans (`GuidedRollouts`)
-           ("ltldog_r_guided_data", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2)}
+           ("ltldog_r_guided_data", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
+           # the project's variant: a learned model of the executed positions, the formula read exactly
+           # (`pusht_positions`); its scale chosen on the tuning starts (docs/pusht-ltl.md)
+           ("ltldog_r_positions", "h192"): LearnedGuidanceConfig(scale=0.05, n_guide_steps=5, t_stopgrad=2)}
 # the rollouts of `ltldog_r_guided_data`: LTLDoG-S (its Table IV settings) from 10 starts per training formula
 GUIDED_ROLLOUT_STARTS = {"h192": 10}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half
@@ -162,15 +166,24 @@ REPLAN = {"h192": PushTReplan(period=48, warm_depth=0.5), "h16": PushTReplan(per
 SELECT_CANDIDATES = 3
 SELECT_METHODS = ("ltldog_r_select", "ltldog_r_actions_select")
 OPEN_LOOP_METHODS = ("diffusion_policy", "ltldog_s", "ltldog_s_authors", "ltldog_r", "ltldog_r_actions",
-                     "ltldog_r_posterior", "ltldog_r_margin", "ltldog_r_guided_data") + SELECT_METHODS
-REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan", "ltldog_r_margin_replan")
+                     "ltldog_r_posterior", "ltldog_r_margin", "ltldog_r_guided_data", "ltldog_r_positions") + SELECT_METHODS
+REPLAN_METHODS = ("ltldog_s_replan", "ltldog_r_replan", "ltldog_r_margin_replan", "ltldog_r_positions_replan")
 PUSHT_METHODS = OPEN_LOOP_METHODS + REPLAN_METHODS
+
+
+@dataclass(frozen=True)
+class PushTPositions:
+    """The project's `ltldog_r_positions`: LTLDoG-R's gradient form on the noisy actions, its value
+    the exact soft value of the formula over the regions' labels of the executed positions that a
+    learned model (`pusht_positions.PushTPositionSpec`) predicts from them."""
+    positions: PushTPositionSpec
+    guide: LearnedGuidanceConfig
 
 
 @dataclass(frozen=True)
 class PushTClosedLoop:
     """A guide executed with replanning and formula progression (`pusht_replan`)."""
-    guidance: PushTGuidance | PushTLearned
+    guidance: PushTGuidance | PushTLearned | PushTPositions
     replan: PushTReplan
 
 
@@ -182,7 +195,7 @@ class PushTSelected:
     candidates: int = SELECT_CANDIDATES
 
 
-Guidance = PushTGuidance | PushTLearned | PushTClosedLoop | PushTSelected | None  # (None: unguided)
+Guidance = PushTGuidance | PushTLearned | PushTPositions | PushTClosedLoop | PushTSelected | None  # (None: unguided)
 
 
 def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequence[Formula],
@@ -200,11 +213,13 @@ def pusht_guidance(method: str, profile, task_name: str, training_formulas: Sequ
                                REPLAN[task_name])
     if (method, task_name) in POSTERIOR:
         return POSTERIOR[method, task_name]
-    # the project's variants read the value of what guidance moves, the planned targets
-    targets_of = "states" if method in ("ltldog_r", "ltldog_r_margin", "ltldog_r_guided_data") else "actions"
     if (method, task_name) not in LEARNED:
         raise ValueError(f"{method!r} has no settings for PushT task {task_name!r} (it has them for "
                          f"{[t for m, t in LEARNED if m == method]})")
+    if method == "ltldog_r_positions":
+        return PushTPositions(pusht_position_spec(profile, task_name, seed), LEARNED[method, task_name])
+    # the project's variants read the value of what guidance moves, the planned targets
+    targets_of = "states" if method in ("ltldog_r", "ltldog_r_margin", "ltldog_r_guided_data") else "actions"
     rollouts, key = None, ""
     if method == "ltldog_r_guided_data":
         rollouts = GuidedRollouts(POSTERIOR["ltldog_s", task_name],
@@ -247,12 +262,16 @@ def guided_rollouts(policy: DiffusionPolicy, rollouts: GuidedRollouts, formulas:
             "key": key}
 
 
-def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned, *, progress: bool = False):
+def guide_factory(policy: DiffusionPolicy, guidance: PushTGuidance | PushTLearned | PushTPositions, *,
+                  progress: bool = False):
     """`guides(formulas, window)`: the guide of a batch whose row b plans for `formulas[b]`
-    (LTLDoG-S reads the planned targets in `window` of the horizon; LTLDoG-R's value model, loaded
-    once, reads the whole window)."""
+    (LTLDoG-S reads the planned targets in `window` of the horizon, `ltldog_r_positions` the
+    predicted positions there; LTLDoG-R's value model, loaded once, reads the whole window)."""
     if isinstance(guidance, PushTGuidance):
         return lambda formulas, window=slice(None): posterior_guide(policy, formulas, guidance, window)
+    if isinstance(guidance, PushTPositions):
+        positions = ensure_pusht_positions(guidance.positions, progress=progress).to(policy.device)
+        return lambda formulas, window=slice(None): position_guide(positions, policy, formulas, guidance.guide, window)
     model = value_model(policy, guidance, progress=progress)
     return lambda formulas, window=slice(None): _learned_guide(model, formulas, guidance)
 
@@ -272,7 +291,8 @@ def _learned_guide(model, formulas: Sequence[Formula], guidance: PushTLearned):
     return make(model, formulas, guidance.guide)
 
 
-def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula], guidance: PushTGuidance | PushTLearned | None,
+def method_guide(policy: DiffusionPolicy, formulas: Sequence[Formula],
+                 guidance: PushTGuidance | PushTLearned | PushTPositions | None,
                  *, progress: bool = False):
     """The guide of a batch whose row b plans for `formulas[b]` (None: unguided)."""
     return None if guidance is None else guide_factory(policy, guidance, progress=progress)(list(formulas))
@@ -521,7 +541,7 @@ def over_starts(trials: dict[str, np.ndarray], metric: str) -> tuple[float, floa
 
 
 __all__ = ["N_TRAIN_TEMPORAL", "OPEN_LOOP_METHODS", "POSTERIOR", "PROPS", "PUSHT_METHODS", "REPLAN", "REPLAN_METHODS",
-           "SELECT_CANDIDATES", "SELECT_METHODS", "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned",
+           "SELECT_CANDIDATES", "SELECT_METHODS", "TRIAL_COLUMNS", "PushTClosedLoop", "PushTGuidance", "PushTLearned", "PushTPositions",
            "PushTSelected", "selected_episodes", "share_parts", "TRIAL_SETS", "TrialSet",
            "GuidedRollouts", "authors_margins", "avoidance_formulas", "guided_rollouts", "rollouts_key", "value_model", "episode_trials", "guide_factory", "guided_episodes", "method_guide",
            "trial_columns", "method_trials", "pusht_guidance", "over_starts", "posterior_guide", "set_trials", "set_trials_path", "table_rows", "target_value", "trial_set", "trials_path",

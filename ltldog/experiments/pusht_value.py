@@ -25,7 +25,7 @@ from ..envs import pusht
 from ..guidance import Guide, PosteriorGuide, RegressorGuide
 from ..integrity import digest, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
-from ..models.diffusion import GaussianDiffusion, noise_schedule, q_sample
+from ..models.diffusion import GaussianDiffusion, q_sample, register_forward_schedule
 from ..models.loading import load_weights
 from ..models.policy_value import PolicyValueNet
 from ..paths import artifacts
@@ -88,9 +88,7 @@ class PushTValueModel(nn.Module):
     def __init__(self, net: PolicyValueNet, n_diffusion_steps: int) -> None:
         super().__init__()
         self.net, self.n_diffusion_steps = net, n_diffusion_steps
-        schedule = noise_schedule(n_diffusion_steps)
-        self.register_buffer("sqrt_alphas_cumprod", schedule["sqrt_alphas_cumprod"])
-        self.register_buffer("sqrt_one_minus_alphas_cumprod", schedule["sqrt_one_minus_alphas_cumprod"])
+        register_forward_schedule(self, n_diffusion_steps)
 
     def graphs(self, formulas: Sequence[Formula]):
         return batch_graphs(list(formulas), list(PROPS))
@@ -158,14 +156,21 @@ def _extra_demos(spec: PushTValueSpec, rollouts: Callable[[], dict] | None) -> d
     return extra
 
 
-def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder, progress: bool,
-           extra_demos: dict | None = None) -> None:
+def demo_windows(spec, what: str) -> tuple[PolicyWindows, np.ndarray, np.ndarray]:
+    """The policy windows of `spec`'s demonstrations (checked against its digest), with `spec.windows`
+    training and `VALIDATION_WINDOWS` held-out window indices (`what` names the model in errors)."""
     task = TASKS[spec.task]
     windows = PolicyWindows(load_demos(spec.demos or None), task.horizon, task.n_obs_steps, task.n_action_steps)
     if digest(demo_path(spec.demos or None))["sha256"] != spec.demos_sha256:
-        raise ValueError(f"the demonstrations {spec.demos!r} are not the ones this value model's spec names")
+        raise ValueError(f"the demonstrations {spec.demos!r} are not the ones this {what}'s spec names")
     train_part, held_part = windows.split()
-    index, held = window_subset(train_part, spec.windows), window_subset(held_part, VALIDATION_WINDOWS)
+    return windows, window_subset(train_part, spec.windows), window_subset(held_part, VALIDATION_WINDOWS)
+
+
+def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder, progress: bool,
+           extra_demos: dict | None = None) -> None:
+    task = TASKS[spec.task]
+    windows, index, held = demo_windows(spec, "value model")
     sources = [(windows, index)]
     if extra_demos is not None:  # the rollouts' windows, normalised as the policy's, all in training
         extra = PolicyWindows(extra_demos, task.horizon, task.n_obs_steps, task.n_action_steps, windows.normalizer)
@@ -279,5 +284,5 @@ def value_score(model: PushTValueModel, policy, formulas: Sequence[Formula]):
     return score
 
 
-__all__ = ["PushTValueModel", "PushTValueSpec", "PolicyPosteriorValueGuide", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
+__all__ = ["PushTValueModel", "PushTValueSpec", "demo_windows", "PolicyPosteriorValueGuide", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
            "posterior_regressor_guide", "pusht_value_folder", "pusht_value_spec", "regressor_guide", "value_score", "window_targets"]

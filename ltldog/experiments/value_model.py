@@ -27,7 +27,7 @@ from ..integrity import DamagedArtifact, discard, usable, verified_file
 from ..ltl import Formula, batch_graphs, evaluate, vocabulary
 from ..ltl.compose import combine, decompose
 from ..ltl.shapes import GRAPH_FORMS
-from ..models.diffusion import apply_conditioning, noise_schedule, q_sample
+from ..models.diffusion import apply_conditioning, q_sample, register_forward_schedule
 from ..models.loading import load_weights
 from ..models.regressor import ValueNet
 from ..paths import artifacts
@@ -149,9 +149,7 @@ class ValueModel(nn.Module):
             raise ValueError(f"kind must be 'regressor' or 'classifier', got {kind!r}")
         self.net, self.kind, self.n_diffusion_steps = net, kind, n_diffusion_steps
         self.graph_form = graph_form
-        schedule = noise_schedule(n_diffusion_steps)
-        self.register_buffer("sqrt_alphas_cumprod", schedule["sqrt_alphas_cumprod"])
-        self.register_buffer("sqrt_one_minus_alphas_cumprod", schedule["sqrt_one_minus_alphas_cumprod"])
+        register_forward_schedule(self, n_diffusion_steps)
 
     def graphs(self, formulas: Sequence[Formula], props: Sequence[str]):
         """The formula graphs the encoder reads, of `formulas` in this model's graph form."""

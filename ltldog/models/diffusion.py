@@ -49,6 +49,14 @@ def noise_schedule(n_diffusion_steps: int) -> dict[str, torch.Tensor]:
             "sqrt_recipm1_alphas_cumprod": (1.0 / alphas_cumprod - 1).sqrt()}
 
 
+def register_forward_schedule(module: nn.Module, n_diffusion_steps: int) -> None:
+    """Give `module` the buffers `q_sample` reads (sqrt of abar_t and of 1 - abar_t), for the
+    models trained on the planner's noisy trajectories."""
+    schedule = noise_schedule(n_diffusion_steps)
+    module.register_buffer("sqrt_alphas_cumprod", schedule["sqrt_alphas_cumprod"])
+    module.register_buffer("sqrt_one_minus_alphas_cumprod", schedule["sqrt_one_minus_alphas_cumprod"])
+
+
 class GaussianDiffusion(nn.Module):
     def __init__(self, model: nn.Module, *, knots: int, observation_dim: int, action_dim: int,
                  n_diffusion_steps: int, prediction: str = "x0", clip_denoised: bool = True) -> None:

@@ -7,9 +7,9 @@ STAMP := $(VENV)/.installed
 
 PROFILE ?= laptop
 PACKAGE := $(shell find ltldog -name '*.py') pyproject.toml
-TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4 artifacts-table-generalisation
+TABLE_ARTIFACTS := artifacts-table3 artifacts-table1 artifacts-table6 artifacts-table5 artifacts-fig-pusht-policy artifacts-table2 artifacts-table4 artifacts-table4-positions artifacts-table-generalisation
 
-.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners replan-planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
+.PHONY: $(TABLE_ARTIFACTS) help venv test bench bench-data lab table3 fig-maze2d-world fig-maze2d-ltl fig-horizon planner-check planners replan-planners pusht-policies report readme pusht-demos pusht-augmented pusht-trimmed pusht-expert-1006 fig-pusht-world fig-pusht-policy table2 table4 table4-positions fig-pusht-ltl table1 table6 table9 fig-maze2d-avoidance table-generalisation table5 room-planners smoke all clean-venv
 
 .DELETE_ON_ERROR:
 
@@ -34,6 +34,7 @@ help:
 	@echo "make fig-pusht-policy  Diffusion Policy on PushT, closed loop (H16) and open loop (H192)"
 	@echo "make table2            Table II: avoidance on PushT (H16, closed loop); AUTHORS=1: + the authors' guide"
 	@echo "make table4            Table IV: temporal formulas on PushT (H192, open loop)"
+	@echo "make table4-positions  Table IV's formulas for the project's ltldog_r_positions (beside Diffusion Policy)"
 	@echo "make fig-pusht-ltl     PushT frames of the three methods under an avoidance and a temporal formula"
 	@echo "make planners          retrain, check and ship the Maze2d planners (ltldog/weights/)"
 	@echo "make replan-planners   the same for the closed loop's planners (make table3 CLOSED_LOOP=1)"
@@ -197,6 +198,14 @@ table2: results/notebooks/table2_pusht_avoidance_$(PROFILE).ipynb
 
 results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb: | artifacts-table4
 table4: results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb
+
+# Table IV's formulas for the project's `ltldog_r_positions` (a learned model of the executed
+# positions, each formula read exactly; docs/pusht-ltl.md), in a notebook and CSV of their own.
+TABLE4_POSITIONS := results/notebooks/table4_pusht_ltl_$(PROFILE)_positions.ipynb
+$(TABLE4_POSITIONS): build/table4_pusht_ltl.ipynb $(PACKAGE) | artifacts-table4-positions
+	$(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p variant positions -y "methods: [diffusion_policy, ltldog_r_positions]"
+	mv $@.part.ipynb $@
+table4-positions: $(TABLE4_POSITIONS)
 
 results/notebooks/fig_pusht_ltl_$(PROFILE).ipynb: | artifacts-fig-pusht-policy
 fig-pusht-ltl: results/notebooks/fig_pusht_ltl_$(PROFILE).ipynb

@@ -24,9 +24,12 @@
 # `ltldog_s_authors` (their DTL, their 5 x scale 2, their inflated radius; optional);
 # `ltldog_r_actions` (ours: the value model's targets over the planned actions),
 # `ltldog_r_actions_select` (ours: the best of 3 such plans by that value model at t = 0) and
-# `ltldog_r_margin` (ours: LTLDoG-R guiding each plan until its predicted value exceeds 0.3, not 0) and
+# `ltldog_r_margin` (ours: LTLDoG-R guiding each plan until its predicted value exceeds 0.3, not 0),
 # `ltldog_r_guided_data` (ours: LTLDoG-R whose value model also trains on the executed plans of
-# LTLDoG-S for each training formula from 10 starts of their own, outside the test and tuning starts).
+# LTLDoG-S for each training formula from 10 starts of their own, outside the test and tuning starts) and
+# `ltldog_r_positions` (ours: LTLDoG-R's gradient on the noisy actions, its value the exact soft
+# LTLf value of each formula over the executed positions that a learned model predicts from them;
+# `make table4-positions` runs it beside the unguided policy, `-p variant positions`).
 # Beyond the paper, `ltldog_s_replan`, `ltldog_r_replan` and `ltldog_r_margin_replan` execute the
 # same guides closed loop:
 # a replan every 48 actions from the state reached, with each formula progressed by the
@@ -40,6 +43,7 @@ device = "cpu"  # where the policy samples, e.g. "cuda"
 methods = ["diffusion_policy", "ltldog_s", "ltldog_r"]
 n_starts = None  # test starts; None: the profile's
 held_out_only = []  # methods run on the 6 held-out formulas only (a guided training column: ~4 h of one core at laptop)
+variant = ""  # a name for a run over other methods: its CSV and figure are suffixed with it
 
 # %%
 from ltldog.experiments.parameters import check_parameters
@@ -57,6 +61,7 @@ from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 
 P = get_profile(profile)
+name_of_run = f"table4_pusht_ltl_{profile}" + (f"_{variant}" if variant else "")
 sets = {name: trial_set(P, f"until-{name}", n_starts=n_starts) for name in ("train", "test")}  # 30 / 6 formulas, H192
 unknown = sorted(set(held_out_only) - set(methods))
 if unknown:
@@ -76,7 +81,7 @@ rows = [row for (m, name), t in trials.items()
         for row in table_rows(t, method=m, formulas=name, seed=seed, task="h192")]
 table = pd.DataFrame(rows)
 RESULTS.mkdir(exist_ok=True)
-table.to_csv(RESULTS / f"table4_pusht_ltl_{profile}.csv", index=False)
+table.to_csv(RESULTS / f"{name_of_run}.csv", index=False)
 cells = table.assign(cell=[f"{m:.1f} +- {s:.1f}" if metric != "score" else f"{m:.3f} +- {s:.3f}"
                            for m, s, metric in zip(table["mean"], table["std"], table["metric"])])
 shown = cells.pivot(index="method", columns=["formulas", "metric"], values="cell").reindex(methods)
@@ -107,4 +112,4 @@ handles = {label: h for ax in axes for h, label in zip(*ax.get_legend_handles_la
 columns = max(1, min(len(handles), 4))
 fig.legend(handles.values(), handles.keys(), fontsize=8, ncol=columns, loc="lower center")
 fig.tight_layout(rect=(0, 0.06 * -(-len(handles) // columns) + 0.02, 1, 1))
-save_figure(fig, f"table4_pusht_ltl_{profile}")
+save_figure(fig, name_of_run)

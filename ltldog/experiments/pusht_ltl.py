@@ -154,8 +154,9 @@ LEARNED = {("ltldog_r", "h16"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5
            # LTLDoG-R's guide as the authors', its value model also trained on LTLDoG-S's plans (`GuidedRollouts`)
            ("ltldog_r_guided_data", "h192"): LearnedGuidanceConfig(scale=0.2, n_guide_steps=5, t_stopgrad=2),
            # the project's variant: a learned model of the executed positions, the formula read exactly
-           # (`pusht_positions`); its scale chosen on the tuning starts (docs/pusht-ltl.md)
-           ("ltldog_r_positions", "h192"): LearnedGuidanceConfig(scale=0.05, n_guide_steps=5, t_stopgrad=2)}
+           # (`pusht_positions`); its scale chosen on the tuning starts (docs/pusht-ltl.md: 64 / 67 / 78 /
+           # 73% at 0.02 / 0.05 / 0.1 / 0.2)
+           ("ltldog_r_positions", "h192"): LearnedGuidanceConfig(scale=0.1, n_guide_steps=5, t_stopgrad=2)}
 # the rollouts of `ltldog_r_guided_data`: LTLDoG-S (its Table IV settings) from 10 starts per training formula
 GUIDED_ROLLOUT_STARTS = {"h192": 10}
 # the project's closed loop (`pusht_replan`): H192 replans every 48 actions, warm-started at half

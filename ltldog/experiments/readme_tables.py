@@ -107,7 +107,9 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
     temporal_pusht = Path(results) / f"table4_pusht_ltl_{profile}.csv"
     if temporal_pusht.exists():
         lines += ["", "**Table IV** (PushT temporal formulas, H192 open loop, the 30 training and 6 held-out Until "
-                  f"formulas x the 50 test starts; `results/table4_pusht_ltl_{profile}.csv`)", ""]
+                  f"formulas x the 50 test starts; `results/table4_pusht_ltl_{profile}.csv`"
+                  + (f", the position variant's `results/table4_pusht_ltl_{profile}_positions.csv`"
+                     if temporal_pusht.with_name(f"{temporal_pusht.stem}_positions.csv").exists() else "") + ")", ""]
         lines += _markdown(["method"] + [f"{s} sat. %" for s in SETS.values()] + [f"{s} score" for s in SETS.values()],
                            _pusht_temporal_rows(_with_positions(temporal_pusht), paper_table("IV")))
     rooms = Path(results) / f"table5_rooms_{profile}.csv"

@@ -200,10 +200,11 @@ results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb: | artifacts-table4
 table4: results/notebooks/table4_pusht_ltl_$(PROFILE).ipynb
 
 # Table IV's formulas for the project's `ltldog_r_positions` (a learned model of the executed
-# positions, each formula read exactly; docs/pusht-ltl.md), in a notebook and CSV of their own.
-TABLE4_POSITIONS := results/notebooks/table4_pusht_ltl_$(PROFILE)_positions.ipynb
+# positions, each formula read exactly; docs/pusht-ltl.md), open loop and (held out) closed loop,
+# in a notebook and CSV of their own.
+TABLE4_POSITIONS := results/notebooks/table4_pusht_ltl_positions_$(PROFILE).ipynb
 $(TABLE4_POSITIONS): build/table4_pusht_ltl.ipynb $(PACKAGE) | artifacts-table4-positions
-	$(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p variant positions -y "methods: [diffusion_policy, ltldog_r_positions]"
+	$(VENV)/bin/papermill --cwd notebooks $< $@.part.ipynb -p profile $(PROFILE) -p variant positions -y "methods: [diffusion_policy, ltldog_r_positions, ltldog_r_positions_replan]" -y "held_out_only: [ltldog_r_positions_replan]"
 	mv $@.part.ipynb $@
 table4-positions: $(TABLE4_POSITIONS)
 

@@ -43,7 +43,7 @@ device = "cpu"  # where the policy samples, e.g. "cuda"
 methods = ["diffusion_policy", "ltldog_s", "ltldog_r"]
 n_starts = None  # test starts; None: the profile's
 held_out_only = []  # methods run on the 6 held-out formulas only (a guided training column: ~4 h of one core at laptop)
-variant = ""  # a name for a run over other methods: its CSV and figure are suffixed with it
+variant = ""  # a name for a run over other methods: its CSV and figure are table4_pusht_ltl_{variant}_{profile}
 
 # %%
 from ltldog.experiments.parameters import check_parameters
@@ -61,7 +61,7 @@ from ltldog.experiments.report import save_figure
 from ltldog.paths import RESULTS
 
 P = get_profile(profile)
-name_of_run = f"table4_pusht_ltl_{profile}" + (f"_{variant}" if variant else "")
+name_of_run = "table4_pusht_ltl" + (f"_{variant}" if variant else "") + f"_{profile}"
 sets = {name: trial_set(P, f"until-{name}", n_starts=n_starts) for name in ("train", "test")}  # 30 / 6 formulas, H192
 unknown = sorted(set(held_out_only) - set(methods))
 if unknown:

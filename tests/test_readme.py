@@ -33,9 +33,9 @@ def test_the_readme_is_short_and_has_no_history():
 def test_table4_gains_the_position_variant_rows_but_not_a_second_baseline(tmp_path):
     rows = "method,formulas,metric,mean,std\n{}"
     (tmp_path / "table4.csv").write_text(rows.format("diffusion_policy,test,score,0.1,0.0\nltldog_s,test,score,0.2,0.0\n"))
-    merged = readme_tables._with_positions(tmp_path / "table4.csv")
+    merged = readme_tables._with_positions(tmp_path / "table4.csv", tmp_path / "positions.csv")
     assert list(merged["method"]) == ["diffusion_policy", "ltldog_s"]
-    (tmp_path / "table4_positions.csv").write_text(
+    (tmp_path / "positions.csv").write_text(
         rows.format("diffusion_policy,test,score,0.1,0.0\nltldog_r_positions,test,score,0.3,0.0\n"))
-    merged = readme_tables._with_positions(tmp_path / "table4.csv")
+    merged = readme_tables._with_positions(tmp_path / "table4.csv", tmp_path / "positions.csv")
     assert list(merged["method"]) == ["diffusion_policy", "ltldog_s", "ltldog_r_positions"]

@@ -68,9 +68,11 @@ TABLES = {
     "table4": [f"trials:until-{name}:{m}" for name, m in (("train", "ltldog_r"), ("train", "ltldog_s"), ("test", "ltldog_r"),
                                                             ("test", "ltldog_s"), ("train", "diffusion_policy"),
                                                             ("test", "diffusion_policy"))],
-    # `make table4-positions`: the project's `ltldog_r_positions` beside the unguided policy
+    # `make table4-positions`: the project's `ltldog_r_positions` beside the unguided policy, and
+    # closed loop on the held-out formulas
     "table4-positions": [f"trials:until-{name}:{m}" for name, m in (("train", "ltldog_r_positions"),
                                                                       ("test", "ltldog_r_positions"),
+                                                                      ("test", "ltldog_r_positions_replan"),
                                                                       ("train", "diffusion_policy"),
                                                                       ("test", "diffusion_policy"))],
 }

@@ -35,7 +35,8 @@ PUSHT_NAMES = {**NAMES, "diffusion_policy": "Diffusion Policy", "ltldog_s_author
                "ltldog_r_guided_data": "LTLDoG-R, its value model also trained on LTLDoG-S's plans (ours)",
                "ltldog_s_replan": "LTLDoG-S closed loop (ours)", "ltldog_r_replan": "LTLDoG-R closed loop (ours)",
                "ltldog_r_margin_replan": "LTLDoG-R to a margin, closed loop (ours)",
-               "ltldog_r_positions": "LTLDoG-R on learned positions, the formula read exactly (ours)"}
+               "ltldog_r_positions": "LTLDoG-R on learned positions, the formula read exactly (ours)",
+               "ltldog_r_positions_replan": "the same, closed loop (ours)"}
 
 
 def _value(frame: pd.DataFrame, **where) -> float:
@@ -108,10 +109,12 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
     if temporal_pusht.exists():
         lines += ["", "**Table IV** (PushT temporal formulas, H192 open loop, the 30 training and 6 held-out Until "
                   f"formulas x the 50 test starts; `results/table4_pusht_ltl_{profile}.csv`"
-                  + (f", the position variant's `results/table4_pusht_ltl_{profile}_positions.csv`"
-                     if temporal_pusht.with_name(f"{temporal_pusht.stem}_positions.csv").exists() else "") + ")", ""]
+                  + (f", the position variant's `results/table4_pusht_ltl_positions_{profile}.csv`"
+                     if (Path(results) / f"table4_pusht_ltl_positions_{profile}.csv").exists() else "") + ")", ""]
         lines += _markdown(["method"] + [f"{s} sat. %" for s in SETS.values()] + [f"{s} score" for s in SETS.values()],
-                           _pusht_temporal_rows(_with_positions(temporal_pusht), paper_table("IV")))
+                           _pusht_temporal_rows(_with_positions(temporal_pusht, Path(results) /
+                                                                f"table4_pusht_ltl_positions_{profile}.csv"),
+                                                paper_table("IV")))
     rooms = Path(results) / f"table5_rooms_{profile}.csv"
     if rooms.exists():
         lines += ["", "**Table V and its appendix table** (the rooms in simulation, exact LTLf, all formula kinds; "
@@ -150,10 +153,10 @@ def _pusht_avoid_rows(ours: pd.DataFrame, paper: pd.DataFrame) -> list[list[str]
     return rows
 
 
-def _with_positions(table: Path) -> pd.DataFrame:
-    """Table IV's CSV and, where `make table4-positions` wrote one, the rows of the project's
-    `ltldog_r_positions` from `<table>_positions.csv` (its unguided rows are the same episodes)."""
-    ours, extra = pd.read_csv(table), table.with_name(f"{table.stem}_positions.csv")
+def _with_positions(table: Path, extra: Path) -> pd.DataFrame:
+    """Table IV's CSV and, where `make table4-positions` wrote `extra`, the rows of the project's
+    `ltldog_r_positions` from it (its unguided rows are the same episodes)."""
+    ours = pd.read_csv(table)
     if not extra.exists():
         return ours
     more = pd.read_csv(extra)

@@ -23,7 +23,8 @@ from ..paths import RESULTS
 
 ORDER = ("fig_maze2d_world", "planner_check", "table3_maze2d_ltl", "fig_maze2d_ltl", "fig_horizon",
          "table1_maze2d_avoidance", "table9_controllers", "table6_ablation_classifier", "fig_maze2d_avoidance",
-         "fig_pusht_world", "fig_pusht_policy", "table_generalisation")
+         "fig_pusht_world", "fig_pusht_policy", "table2_pusht_avoidance", "table4_pusht_ltl", "table4_pusht_ltl_positions",
+         "fig_pusht_ltl", "table5_rooms", "table_generalisation")
 
 
 def title_of(notebook) -> str | None:

@@ -65,6 +65,9 @@ def main() -> None:
     true_xy = windows.agent_xy(index)
     action = windows.normalizer["action"]
     noise = torch.randn(actions.shape, generator=torch.Generator().manual_seed(0))
+    true_labels = pusht.label(torch.as_tensor(true_xy)).numpy() > 0
+    sets = {name: (formulas, np.stack([check(f, true_labels, list(PROPS)) for f in formulas], 1))
+            for name, formulas in (("training", train), ("held out", held_out))}  # the verdicts, whatever t
     print(f"{len(index)} held-out windows of {task.horizon} steps\n")
     print("| t | position RMSE px | formulas | pairs satisfied % | LTLDoG-R value model: balanced accuracy % | "
           "position model + exact formula % |\n|---|---|---|---|---|---|")
@@ -76,9 +79,7 @@ def main() -> None:
             xy = action.unnormalize(position_model(x_t, steps, condition), clip=False)
             labels = pusht.label(xy)
             rmse = float(torch.sqrt(((xy - torch.as_tensor(true_xy, dtype=xy.dtype)) ** 2).sum(-1).mean()))
-            for name, formulas in (("training", train), ("held out", held_out)):
-                truth = np.stack([check(f, pusht.label(torch.as_tensor(true_xy)).numpy() > 0, list(PROPS))
-                                  for f in formulas], 1)
+            for name, (formulas, truth) in sets.items():
                 exact = np.stack([evaluate(f, labels, PROPS, temperature=1e-3).numpy() for f in formulas], 1)
                 learned = "-" if value_model is None else \
                     f"{balanced(learned_values(value_model, x_t, steps, condition, formulas), truth):.1f}"

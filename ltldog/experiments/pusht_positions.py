@@ -26,7 +26,7 @@ from .. import __version__
 from ..data.pusht import demo_path
 from ..data.pusht_windows import ACTION_DIM, OBS_DIM
 from ..envs import pusht
-from ..guidance import Guide, RegressorGuide
+from ..guidance import Guide
 from ..integrity import digest, usable, verified_file
 from ..ltl import Formula, evaluate
 from ..models.conditional_unet import ConditionalUnet1D
@@ -38,7 +38,7 @@ from .artifacts import build_lock, load_checkpoint
 from .configs import LearnedGuidanceConfig, TrainConfig, artifact_identity, config_hash, for_maze
 from .profiles import Profile
 from .pusht_policy import TASKS
-from .pusht_value import demo_windows
+from .pusht_value import BoundRegressorGuide, demo_windows
 from .train import seeded, shorter_run, sibling_runs, train
 
 PROPS = tuple(pusht.REGIONS)
@@ -134,8 +134,8 @@ def _train(model: PushTPositionModel, spec: PushTPositionSpec, identity: dict, f
 
 
 @dataclass
-class PositionValueGuide(Guide):
-    """LTLDoG-R's gradient form (`RegressorGuide`) on the exact soft value of each row's formula over
+class PositionValueGuide(BoundRegressorGuide):
+    """LTLDoG-R's gradient form (`BoundRegressorGuide`) on the exact soft value of each row's formula over
     the regions' labels of the positions the model predicts from the noisy actions and the bound
     policy's observations."""
     model: PushTPositionModel
@@ -153,12 +153,6 @@ class PositionValueGuide(Guide):
             chosen = [self.formulas[i] for i in rows.tolist()]
             return evaluate(chosen, pusht.label(xy), PROPS, temperature=self.temperature)
         return value
-
-    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
-        inner = RegressorGuide(self.value_fn(diffusion), scale=self.settings.scale,
-                               n_guide_steps=self.settings.n_guide_steps, t_stopgrad=self.settings.t_stopgrad,
-                               margin=self.settings.margin)
-        return inner.before_step(diffusion, x_t, t, cond)
 
 
 def position_guide(model: PushTPositionModel, policy, formulas: Sequence[Formula], settings: LearnedGuidanceConfig,

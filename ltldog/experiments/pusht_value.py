@@ -208,10 +208,25 @@ def _train(model: PushTValueModel, spec: PushTValueSpec, identity: dict, folder,
                     "positive_share": float((targets > 0).mean()), "version": __version__}, tmp)
 
 
+class BoundRegressorGuide(Guide):
+    """LTLDoG-R's gradient form for a policy: `RegressorGuide` at `self.settings` on
+    `self.value_fn(diffusion)`, a value of the noisy actions that may read the observations bound
+    to the policy's network (`GaussianDiffusion.bound`); subclasses define both."""
+
+    def value_fn(self, diffusion: GaussianDiffusion):
+        raise NotImplementedError
+
+    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
+        inner = RegressorGuide(self.value_fn(diffusion), scale=self.settings.scale,
+                               n_guide_steps=self.settings.n_guide_steps, t_stopgrad=self.settings.t_stopgrad,
+                               margin=self.settings.margin)
+        return inner.before_step(diffusion, x_t, t, cond)
+
+
 @dataclass
-class PolicyRegressorGuide(Guide):
-    """LTLDoG-R for a policy: `RegressorGuide` on the value model, which also reads the
-    observations bound to the policy's network (`GaussianDiffusion.bound`) for each row."""
+class PolicyRegressorGuide(BoundRegressorGuide):
+    """LTLDoG-R for a policy: its value the value model's, which also reads the bound
+    observations for each row."""
     model: PushTValueModel
     embedding: torch.Tensor  # (B, formula_dim): each batch row's formula
     settings: LearnedGuidanceConfig
@@ -220,12 +235,6 @@ class PolicyRegressorGuide(Guide):
         """`value(x, steps, rows)`: the model's value of batch rows `rows` under the bound policy's observations."""
         observations = diffusion.model.condition
         return lambda x, steps, rows: self.model.net(x, steps, observations[rows], self.embedding[rows])
-
-    def before_step(self, diffusion: GaussianDiffusion, x_t: torch.Tensor, t: int, cond) -> torch.Tensor:
-        inner = RegressorGuide(self.value_fn(diffusion), scale=self.settings.scale,
-                               n_guide_steps=self.settings.n_guide_steps, t_stopgrad=self.settings.t_stopgrad,
-                               margin=self.settings.margin)
-        return inner.before_step(diffusion, x_t, t, cond)
 
 
 def regressor_guide(model: PushTValueModel, formulas: Sequence[Formula], settings: LearnedGuidanceConfig) -> Guide:
@@ -284,5 +293,5 @@ def value_score(model: PushTValueModel, policy, formulas: Sequence[Formula]):
     return score
 
 
-__all__ = ["PushTValueModel", "PushTValueSpec", "demo_windows", "PolicyPosteriorValueGuide", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
+__all__ = ["BoundRegressorGuide", "PushTValueModel", "PushTValueSpec", "demo_windows", "PolicyPosteriorValueGuide", "PolicyRegressorGuide", "build_pusht_value", "ensure_pusht_value",
            "posterior_regressor_guide", "pusht_value_folder", "pusht_value_spec", "regressor_guide", "value_score", "window_targets"]

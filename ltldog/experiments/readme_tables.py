@@ -106,15 +106,13 @@ def render(profile: str = "laptop", results: Path = RESULTS) -> str:
         lines += _markdown(["method", "satisfaction %", "score"], _pusht_avoid_rows(pd.read_csv(avoid_pusht),
                                                                                    paper_table("II")))
     temporal_pusht = Path(results) / f"table4_pusht_ltl_{profile}.csv"
+    positions = Path(results) / f"table4_pusht_ltl_positions_{profile}.csv"  # `make table4-positions`
     if temporal_pusht.exists():
         lines += ["", "**Table IV** (PushT temporal formulas, H192 open loop, the 30 training and 6 held-out Until "
-                  f"formulas x the 50 test starts; `results/table4_pusht_ltl_{profile}.csv`"
-                  + (f", the position variant's `results/table4_pusht_ltl_positions_{profile}.csv`"
-                     if (Path(results) / f"table4_pusht_ltl_positions_{profile}.csv").exists() else "") + ")", ""]
+                  f"formulas x the 50 test starts; `results/{temporal_pusht.name}`"
+                  + (f", the position variant's `results/{positions.name}`" if positions.exists() else "") + ")", ""]
         lines += _markdown(["method"] + [f"{s} sat. %" for s in SETS.values()] + [f"{s} score" for s in SETS.values()],
-                           _pusht_temporal_rows(_with_positions(temporal_pusht, Path(results) /
-                                                                f"table4_pusht_ltl_positions_{profile}.csv"),
-                                                paper_table("IV")))
+                           _pusht_temporal_rows(_with_positions(temporal_pusht, positions), paper_table("IV")))
     rooms = Path(results) / f"table5_rooms_{profile}.csv"
     if rooms.exists():
         lines += ["", "**Table V and its appendix table** (the rooms in simulation, exact LTLf, all formula kinds; "
